@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 import typer
 
-from phri_data.cli import demo_cmd, evaluate_cmd, list_cmd, record_cmd
+from phri_data.cli import demo_cmd, evaluate_cmd, list_cmd, record_cmd, view_cmd
 from phri_data.errors import PhriDataError
 
 app = typer.Typer(
@@ -26,6 +26,7 @@ app.command("record", help=record_cmd.HELP)(record_cmd.record)
 app.command("list", help=list_cmd.HELP)(list_cmd.list_plugins)
 app.command("demo", help=demo_cmd.HELP)(demo_cmd.demo)
 app.command("evaluate", help=evaluate_cmd.HELP)(evaluate_cmd.evaluate)
+app.command("view", help=view_cmd.HELP)(view_cmd.view)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

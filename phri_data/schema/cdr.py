@@ -183,6 +183,46 @@ class FixedLayout:
                 o = column + off
                 rows[:, o : o + 8 * slot.count].view("<f8")[:] = v3[:, j]
 
+    def decode(self, payloads: Sequence[bytes]) -> dict[str, NDArray[np.generic]] | None:
+        """Inverse of `encode` for N payloads, or None when they are not all of this layout
+        (another size, or a constant byte — frame id, names — that differs from the template).
+
+        Returns stamp slots as (N,) int64 ns (from the first offset) and f64 slots as
+        (N, count), or (N, len(offsets), count) for grouped slots.
+        """
+        n = len(payloads)
+        if any(len(p) != self.size for p in payloads):
+            return None
+        rows = np.frombuffer(b"".join(payloads), dtype=np.uint8).reshape(n, self.size)
+        fixed = self._constant_mask()
+        template = np.frombuffer(self.template, dtype=np.uint8)
+        if n and not np.array_equal(
+            rows[:, fixed], np.broadcast_to(template[fixed], (n, int(fixed.sum())))
+        ):
+            return None
+        out: dict[str, NDArray[np.generic]] = {}
+        for name, slot in self.slots.items():
+            if slot.kind == "stamp":
+                o = slot.offsets[0]
+                sec = rows[:, o : o + 4].copy().view("<i4")[:, 0].astype(np.int64)
+                nsec = rows[:, o + 4 : o + 8].copy().view("<u4")[:, 0].astype(np.int64)
+                out[name] = sec * NS_PER_S + nsec
+                continue
+            parts = [
+                rows[:, o : o + 8 * slot.count].copy().view("<f8").astype(np.float64)
+                for o in slot.offsets
+            ]
+            out[name] = np.stack(parts, axis=1) if slot.grouped else parts[0]
+        return out
+
+    def _constant_mask(self) -> NDArray[np.bool_]:
+        mask = np.ones(self.size, dtype=bool)
+        for slot in self.slots.values():
+            width = 8 if slot.kind == "stamp" else 8 * slot.count
+            for o in slot.offsets:
+                mask[o : o + width] = False
+        return mask
+
 
 def _block_len(layout: FixedLayout, values: Mapping[str, ArrayLike]) -> int:
     for name in layout.slots:

@@ -75,3 +75,20 @@ def rrd_columns(rrd: Path) -> set[tuple[str, str]]:
         for col in cols.rstrip("]").split():
             pairs.add((entity, col))
     return pairs
+
+
+def rrd_rows(rrd: Path) -> dict[tuple[str, str], int]:
+    """Rows per (entity path, "Archetype:component") of an .rrd, from `rerun rrd print`."""
+    result = rerun_cli("rrd", "print", rrd)
+    if result.returncode != 0:
+        raise AssertionError(result.stderr)
+    rows: dict[tuple[str, str], int] = {}
+    for line in result.stdout.splitlines():
+        if not line.startswith("Chunk(") or " - data columns: [" not in line:
+            continue
+        head, cols = line.rsplit(" - data columns: [", 1)
+        entity = head.rsplit(" - ", 1)[1]
+        count = int(head.split(" with ", 1)[1].split(" rows", 1)[0])
+        for col in cols.rstrip("]").split():
+            rows[(entity, col)] = rows.get((entity, col), 0) + count
+    return rows

@@ -270,3 +270,32 @@ def test_template_rejects_bad_shapes_and_missing_fields() -> None:
         cdr_generic.encode_pose_with_covariance_stamped(
             0, "world", [0, 0, 0], [0, 0, 0, 1], np.eye(3)
         )
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(times, min_size=0, max_size=6), st.data())
+def test_template_decode_inverts_encode(t: list[int], data: Any) -> None:
+    n = len(t)
+    for layout in (
+        cdr.wrench_stamped_layout("world"),
+        cdr.pose_with_covariance_stamped_layout("world"),
+        cdr.joint_state_layout(NAMES, fields=("effort",)),
+    ):
+        values: dict[str, Any] = {"stamp": np.array(t, dtype=np.int64)}
+        for name, slot in layout.slots.items():
+            if slot.kind == "f64":
+                values[name] = data.draw(f64(n, slot.count))
+        rows = layout.encode(values)
+        decoded = layout.decode([bytes(r) for r in rows])
+        assert decoded is not None
+        for name, want in values.items():
+            np.testing.assert_array_equal(decoded[name].reshape(np.shape(want)), want)
+
+
+def test_template_decode_refuses_other_layouts() -> None:
+    rows = cdr.wrench_stamped_layout("base").encode(
+        {"stamp": np.zeros(2, np.int64), "wrench": np.ones((2, 6))}
+    )
+    world = cdr.wrench_stamped_layout("world")
+    assert world.decode([bytes(r) for r in rows]) is None  # same size, other frame id
+    assert world.decode([b"\x00\x01\x00\x00"]) is None  # other size

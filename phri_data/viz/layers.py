@@ -1,0 +1,341 @@
+"""The layers `phri view` adds on top of Rerun's own MCAP import, sent as columns.
+
+Every layer is one `rerun.RecordingStream.send_columns` call per entity (never a per-row
+``log`` at 1 kHz), on the ``message_log_time`` timeline that Rerun's MCAP importer also uses,
+so scrubbing moves the imported arm and these layers together. 3D layers live under
+`WORLD_ROOT` in the ``world`` transform frame (the frame of ``/ee_pose`` and the root of
+``/tf_static``); plots live under `PLOTS_ROOT`.
+
+| entity | archetype | what |
+|---|---|---|
+| ``/world/human/force`` | Arrows3D | F_H at the EE, `FORCE_ARROW_M_PER_N` m per N, 1 kHz |
+| ``/plots/force/magnitude`` | Scalars | ‖F_H‖ (N) |
+| ``/world/human/hand_measured`` | Points3D | measured hand (mocap rate) |
+| ``/world/human/hand_predicted`` | Ellipsoids3D | Kalman prediction, 2σ covariance ellipsoid |
+| ``/world/human/hand_horizon`` | LineStrips3D | the predicted horizon |
+| ``/world/paths/{planned,deformed,executed}`` | LineStrips3D | EE paths, one row per replan |
+| ``/world/scene/*`` | Boxes3D, Cylinders3D, Ellipsoids3D, Arrows3D | table, keep-out, start/goal |
+| ``/plots/theta/<feature>/<learner>`` | Scalars | θ̂(t) per learner; ``.../true`` is θ* |
+| ``/events/log`` | TextLog | corrections (start/end), replans, goal reached |
+| ``/session/info`` | TextDocument | task, learner, human model and parameters |
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Final
+
+import numpy as np
+import rerun as rr
+from scipy.spatial.transform import Rotation
+
+from phri_data.tasks.base import Scene
+from phri_data.viz.streams import F64, I64, SessionStreams, TimedPaths
+
+TIMELINE: Final = "message_log_time"
+"""Timeline shared with Rerun's MCAP importer (timestamps; sim time starts at the epoch)."""
+WORLD_FRAME: Final = "world"
+WORLD_ROOT: Final = "/world"
+PLOTS_ROOT: Final = "/plots"
+FORCE_ARROW_M_PER_N: Final = 0.01
+"""Arrow length per newton of human force (20 N draws 0.2 m)."""
+EXECUTED_PATH_PERIOD_NS: Final = 100_000_000
+"""The executed path grows in steps of 0.1 s (at most 100 points per simulated second)."""
+
+COLORS: Final[Mapping[str, tuple[int, int, int, int]]] = {
+    "force": (230, 60, 50, 255),
+    "hand_measured": (250, 190, 40, 255),
+    "hand_predicted": (160, 90, 230, 110),
+    "horizon": (160, 90, 230, 255),
+    "planned": (60, 120, 230, 255),
+    "deformed": (240, 140, 30, 255),
+    "executed": (40, 170, 80, 255),
+    "table": (150, 120, 90, 90),
+    "keepout": (220, 50, 50, 70),
+    "human": (240, 200, 170, 120),
+    "start": (40, 170, 80, 255),
+    "goal": (200, 40, 160, 255),
+    "true": (120, 120, 120, 255),
+}
+LEARNER_PALETTE: Final = (
+    (31, 119, 180, 255),
+    (255, 127, 14, 255),
+    (44, 160, 44, 255),
+    (214, 39, 40, 255),
+    (148, 103, 189, 255),
+    (140, 86, 75, 255),
+    (227, 119, 194, 255),
+)
+
+
+def time_column(t_ns: I64) -> rr.TimeColumn:
+    return rr.TimeColumn(TIMELINE, timestamp=np.asarray(t_ns, dtype=np.int64).astype("M8[ns]"))
+
+
+def in_world(rec: rr.RecordingStream, entity: str) -> None:
+    rec.log(entity, rr.CoordinateFrame(WORLD_FRAME), static=True)
+
+
+def send_force(rec: rr.RecordingStream, s: SessionStreams) -> None:
+    """Human force arrows at the EE and the force magnitude plot."""
+    if not s.wrench_t_ns.size:
+        return
+    force = s.wrench_ee_N[:, :3]
+    origins = _interp_rows(s.wrench_t_ns, s.ee_t_ns, s.ee_pos_world_m)
+    entity = f"{WORLD_ROOT}/human/force"
+    in_world(rec, entity)
+    rec.log(entity, rr.Arrows3D.from_fields(colors=[COLORS["force"]], radii=0.004), static=True)
+    rec.send_columns(
+        entity,
+        indexes=[time_column(s.wrench_t_ns)],
+        columns=rr.Arrows3D.columns(vectors=force * FORCE_ARROW_M_PER_N, origins=origins),
+    )
+    plot = f"{PLOTS_ROOT}/force/magnitude"
+    rec.log(plot, rr.SeriesLines(colors=[COLORS["force"]], names=["|F_H| (N)"]), static=True)
+    rec.send_columns(
+        plot,
+        indexes=[time_column(s.wrench_t_ns)],
+        columns=rr.Scalars.columns(scalars=np.linalg.norm(force, axis=1)),
+    )
+
+
+def send_hand(rec: rr.RecordingStream, s: SessionStreams) -> None:
+    """Measured hand points, predicted hand with its 2σ ellipsoid, and the horizon."""
+    if s.hand_measured_t_ns.size:
+        entity = f"{WORLD_ROOT}/human/hand_measured"
+        in_world(rec, entity)
+        rec.log(
+            entity,
+            rr.Points3D.from_fields(colors=[COLORS["hand_measured"]], radii=0.012),
+            static=True,
+        )
+        rec.send_columns(
+            entity,
+            indexes=[time_column(s.hand_measured_t_ns)],
+            columns=rr.Points3D.columns(positions=s.hand_measured_world_m),
+        )
+    if s.hand_predicted_t_ns.size:
+        half, quat = ellipsoids_2sigma(s.hand_cov_world_m2)
+        entity = f"{WORLD_ROOT}/human/hand_predicted"
+        in_world(rec, entity)
+        rec.log(
+            entity,
+            rr.Ellipsoids3D.from_fields(
+                colors=[COLORS["hand_predicted"]], fill_mode=rr.components.FillMode.Solid
+            ),
+            static=True,
+        )
+        rec.send_columns(
+            entity,
+            indexes=[time_column(s.hand_predicted_t_ns)],
+            columns=rr.Ellipsoids3D.columns(
+                centers=s.hand_predicted_world_m, half_sizes=half, quaternions=quat
+            ),
+        )
+    send_paths(rec, f"{WORLD_ROOT}/human/hand_horizon", s.hand_horizon, COLORS["horizon"], 0.003)
+
+
+def ellipsoids_2sigma(cov: F64) -> tuple[F64, F64]:
+    """Half sizes (M, 3) m and orientations (M, 4) xyzw of the 2σ ellipsoids of covariances
+    (M, 3, 3) m² (principal axes = eigenvectors, half size = 2·sqrt(eigenvalue))."""
+    if not len(cov):
+        return np.zeros((0, 3)), np.zeros((0, 4))
+    sym = 0.5 * (cov + np.swapaxes(cov, 1, 2))
+    eigval, eigvec = np.linalg.eigh(np.nan_to_num(sym))
+    det = np.linalg.det(eigvec)
+    eigvec[:, :, 2] *= np.where(det < 0, -1.0, 1.0)[:, None]
+    return 2.0 * np.sqrt(np.clip(eigval, 0.0, None)), np.asarray(
+        Rotation.from_matrix(eigvec).as_quat(), dtype=np.float64
+    )
+
+
+def send_paths(
+    rec: rr.RecordingStream,
+    entity: str,
+    paths: TimedPaths,
+    color: tuple[int, int, int, int],
+    radius: float,
+) -> None:
+    """One line strip per row of ``paths`` (the latest row is shown at any time)."""
+    kept = [i for i, p in enumerate(paths.paths) if len(p) >= 2]
+    if not kept:
+        return
+    in_world(rec, entity)
+    rec.log(entity, rr.LineStrips3D.from_fields(colors=[color], radii=radius), static=True)
+    rec.send_columns(
+        entity,
+        indexes=[time_column(paths.t_ns[kept])],
+        columns=rr.LineStrips3D.columns(strips=[paths.paths[i] for i in kept]),
+    )
+
+
+def send_plans(rec: rr.RecordingStream, s: SessionStreams) -> None:
+    """Planned, deformed and executed EE paths as three coloured line strips."""
+    for kind in ("planned", "deformed"):
+        if kind in s.plans:
+            send_paths(rec, f"{WORLD_ROOT}/paths/{kind}", s.plans[kind], COLORS[kind], 0.005)
+    send_paths(rec, f"{WORLD_ROOT}/paths/executed", executed_path(s), COLORS["executed"], 0.006)
+
+
+def executed_path(s: SessionStreams) -> TimedPaths:
+    """The EE path so far, one row every `EXECUTED_PATH_PERIOD_NS` (points decimated alike)."""
+    t, p = s.ee_t_ns, s.ee_pos_world_m
+    if t.size < 2:
+        return TimedPaths(np.zeros(0, np.int64), [])
+    marks = np.arange(int(t[0]), int(t[-1]) + 1, EXECUTED_PATH_PERIOD_NS // 10)
+    idx = np.unique(np.append(np.clip(np.searchsorted(t, marks), 0, t.size - 1), t.size - 1))
+    rows = np.arange(int(t[0]) + EXECUTED_PATH_PERIOD_NS, int(t[-1]) + 1, EXECUTED_PATH_PERIOD_NS)
+    rows = np.append(rows, t[-1]) if not rows.size or rows[-1] != t[-1] else rows
+    paths = [p[idx[t[idx] <= r]] for r in rows]
+    return TimedPaths(rows.astype(np.int64), paths)
+
+
+def send_scene(rec: rr.RecordingStream, scene: Scene) -> None:
+    """Static task scene: table top, keep-out zone, the human, start and goal poses."""
+    root = f"{WORLD_ROOT}/scene"
+    z = scene.table_height_world_m
+    _static(
+        rec,
+        f"{root}/table",
+        rr.Boxes3D(
+            centers=[[0.45, 0.0, z - 0.01]],
+            half_sizes=[[0.65, 0.8, 0.01]],
+            colors=[COLORS["table"]],
+            fill_mode=rr.components.FillMode.Solid,
+            labels=["table"],
+        ),
+    )
+    if scene.keepout_center_world_m is not None:
+        cx, cy, _ = scene.keepout_center_world_m
+        height = 0.5
+        _static(
+            rec,
+            f"{root}/keepout",
+            rr.Cylinders3D(
+                centers=[[cx, cy, z + height / 2]],
+                lengths=[height],
+                radii=[scene.keepout_radius_m],
+                colors=[COLORS["keepout"]],
+                fill_mode=rr.components.FillMode.Solid,
+                labels=["keep-out"],
+            ),
+        )
+    _static(
+        rec,
+        f"{root}/human",
+        rr.Ellipsoids3D(
+            centers=[scene.human_center_world_m],
+            half_sizes=[[0.15, 0.15, 0.25]],
+            colors=[COLORS["human"]],
+            labels=["human"],
+        ),
+    )
+    for name, pos, quat in (
+        ("start", scene.start_ee_pos_world_m, scene.start_ee_quat_world_xyzw),
+        ("goal", scene.goal_ee_pos_world_m, scene.goal_ee_quat_world_xyzw),
+    ):
+        axes = Rotation.from_quat(quat).as_matrix().T * 0.1
+        _static(
+            rec,
+            f"{root}/{name}",
+            rr.Arrows3D(
+                origins=[pos] * 3,
+                vectors=axes,
+                colors=[(220, 40, 40), (40, 200, 40), (40, 80, 230)],
+                labels=[name, "", ""],
+                radii=0.004,
+            ),
+        )
+    if scene.goal_pos_world_m is not None:
+        _static(
+            rec,
+            f"{root}/cartesian_goal",
+            rr.Points3D(
+                [scene.goal_pos_world_m],
+                radii=0.02,
+                colors=[COLORS["goal"]],
+                labels=["goal"],
+            ),
+        )
+
+
+@dataclass(frozen=True)
+class ThetaSeries:
+    """θ̂(t) of one learner: ``name`` (entity path part), ``label`` (legend), t_ns (K,),
+    theta (K, F) in the task's feature order (cost form)."""
+
+    name: str
+    label: str
+    t_ns: I64
+    theta: F64
+
+
+def send_thetas(
+    rec: rr.RecordingStream,
+    features: Sequence[str],
+    series: Sequence[ThetaSeries],
+    theta_star: F64 | None,
+    t_range_ns: tuple[int, int],
+) -> None:
+    """θ̂(t) per feature and learner, with θ* as a flat reference line over ``t_range_ns``."""
+    for f, feature in enumerate(features):
+        root = f"{PLOTS_ROOT}/theta/{rr.escape_entity_path_part(feature)}"
+        for k, one in enumerate(series):
+            if not one.t_ns.size or one.theta.ndim != 2 or one.theta.shape[1] <= f:
+                continue
+            entity = f"{root}/{rr.escape_entity_path_part(one.name)}"
+            color = LEARNER_PALETTE[k % len(LEARNER_PALETTE)]
+            rec.log(entity, rr.SeriesLines(colors=[color], names=[one.label]), static=True)
+            rec.send_columns(
+                entity,
+                indexes=[time_column(one.t_ns)],
+                columns=rr.Scalars.columns(scalars=one.theta[:, f]),
+            )
+        if theta_star is not None and f < len(theta_star):
+            entity = f"{root}/true"
+            rec.log(
+                entity,
+                rr.SeriesLines(colors=[COLORS["true"]], names=[f"θ* {feature}"], widths=[1.0]),
+                static=True,
+            )
+            t = np.array(sorted(set(t_range_ns)), dtype=np.int64)
+            rec.send_columns(
+                entity,
+                indexes=[time_column(t)],
+                columns=rr.Scalars.columns(scalars=np.full(t.size, theta_star[f])),
+            )
+
+
+def send_events(rec: rr.RecordingStream, events: Sequence[tuple[int, dict[str, Any]]]) -> None:
+    """Events as a text log (markers on the timeline): corrections, replans, goal reached."""
+    if not events:
+        return
+    text, level = [], []
+    for _, event in events:
+        kind = str(event.get("kind", "event"))
+        detail = ", ".join(
+            f"{k}={v}" for k, v in sorted(event.items()) if k not in ("kind", "t_ns")
+        )
+        text.append(f"{kind} {detail}".strip())
+        level.append("WARN" if kind.startswith("correction") else "INFO")
+    rec.send_columns(
+        "/events/log",
+        indexes=[time_column(np.array([t for t, _ in events], dtype=np.int64))],
+        columns=rr.TextLog.columns(text=text, level=level),
+    )
+
+
+def send_info(rec: rr.RecordingStream, markdown: str) -> None:
+    rec.log("/session/info", rr.TextDocument(markdown, media_type="text/markdown"), static=True)
+
+
+def _static(rec: rr.RecordingStream, entity: str, archetype: Any) -> None:
+    in_world(rec, entity)
+    rec.log(entity, archetype, static=True)
+
+
+def _interp_rows(t: I64, t_src: I64, values: F64) -> F64:
+    if not t_src.size:
+        return np.zeros((t.size, values.shape[1] if values.ndim == 2 else 3))
+    return np.stack([np.interp(t, t_src, values[:, j]) for j in range(values.shape[1])], axis=1)

@@ -1,0 +1,188 @@
+"""Build the Rerun recording (.rrd) of one session MCAP (`build_rrd`).
+
+1. The MCAP is scanned once (`phri_data.datasets.mcap_scan`). A file without its footer (a
+   killed recorder) or with damaged chunks is first rewritten, with every readable message, to
+   a temporary indexed MCAP: Rerun's importer alone turns such a file into an empty recording.
+2. Rerun's own MCAP importer (``log_file_from_path``, the same code as ``rerun mcap convert``)
+   brings the robot from ``/robot_description`` + ``/tf``, the EE pose and the joint plots.
+3. `phri_data.viz.layers` adds force arrows, the hand and its prediction, the paths, the task
+   scene, θ̂ per learner (also from an evaluation's ``thetas.parquet``), events and the
+   metadata panel, all as columns, and `phri_data.viz.blueprint` lays them out.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Final
+
+import rerun as rr
+
+from phri_data.datasets.mcap_scan import McapScan, has_footer, scan_mcap, write_mcap
+from phri_data.errors import PhriDataError, ViewerError
+from phri_data.tasks.base import Scene
+from phri_data.viz import layers
+from phri_data.viz.blueprint import default_blueprint
+from phri_data.viz.evaluation import evaluation_thetas
+from phri_data.viz.streams import VIEW_TOPICS, SessionStreams, decode_streams
+
+APPLICATION_ID: Final = "phri-data"
+
+
+@dataclass(frozen=True)
+class Recovery:
+    """How much of a damaged MCAP was readable."""
+
+    messages: int
+    chunks: int
+    damaged_chunks: int
+    bytes_read: int
+    file_bytes: int
+    seconds: float
+    reason: str
+
+    def describe(self) -> str:
+        share = 100.0 * self.bytes_read / max(self.file_bytes, 1)
+        damaged = f", {self.damaged_chunks} damaged chunk(s) skipped" if self.damaged_chunks else ""
+        return (
+            f"recovered {self.messages} messages in {self.chunks} complete chunks "
+            f"({self.seconds:.1f} s of session, {share:.0f} % of the file's bytes{damaged}; "
+            f"{self.reason})"
+        )
+
+
+@dataclass(frozen=True)
+class RrdResult:
+    """What `build_rrd` wrote: the session, the learners whose θ̂ it shows, any recovery."""
+
+    rrd_path: Path
+    session_id: str
+    learners: tuple[str, ...]
+    recovery: Recovery | None
+
+
+def build_rrd(mcap_path: Path, rrd_path: Path, evaluation_dir: Path | None = None) -> RrdResult:
+    """Write the recording of ``mcap_path`` to ``rrd_path`` (see module docstring).
+
+    Raises ViewerError (or another PhriDataError) for a file that is not an MCAP, holds no
+    readable message, or an evaluation without this session.
+    """
+    intact = has_footer(mcap_path)
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=mcap_path.stem)
+    try:
+        rec.save(rrd_path)
+    except Exception as err:  # rerun raises plain exceptions for unwritable paths
+        raise ViewerError(f"{rrd_path}: cannot write the recording: {err}") from err
+    with tempfile.TemporaryDirectory(prefix="phri-view-") as tmp:
+        try:
+            if intact:  # Rerun's importer runs in its own thread while we decode
+                rec.log_file_from_path(mcap_path)
+            scan = scan_mcap(mcap_path, VIEW_TOPICS if intact else None)
+            if not scan.message_count():
+                raise ViewerError(
+                    f"{mcap_path}: no readable message ({scan.stop_reason or 'the file is empty'})"
+                )
+            streams = decode_streams(scan)
+            recovery = None
+            if not (scan.complete and not scan.damaged_chunks):
+                recovery = _recovery(scan, streams)
+            if not intact:
+                rec.log_file_from_path(write_mcap(scan, Path(tmp) / "recovered.mcap"))
+            session_id = streams.facts.get("session_id") or mcap_path.stem
+            series = _theta_series(streams, session_id, evaluation_dir)
+            _send_layers(rec, streams, series, recovery)
+        finally:
+            rec.flush(timeout_sec=120.0)
+            rec.disconnect()
+    return RrdResult(rrd_path, session_id, tuple(s.label for s in series), recovery)
+
+
+def _theta_series(
+    streams: SessionStreams, session_id: str, evaluation_dir: Path | None
+) -> list[layers.ThetaSeries]:
+    series = []
+    if streams.theta_t_ns.size:
+        learner = streams.facts.get("learner", "learner")
+        label = f"{learner} (recorded online)"
+        series.append(layers.ThetaSeries("recorded", label, streams.theta_t_ns, streams.theta))
+    if evaluation_dir is not None:
+        for learner, (t_ns, theta) in evaluation_thetas(evaluation_dir, session_id).items():
+            series.append(layers.ThetaSeries(learner, f"{learner} (replay)", t_ns, theta))
+    return series
+
+
+def _send_layers(
+    rec: rr.RecordingStream,
+    streams: SessionStreams,
+    series: list[layers.ThetaSeries],
+    recovery: Recovery | None,
+) -> None:
+    features = streams.feature_names
+    rec.send_blueprint(default_blueprint(features))
+    layers.send_force(rec, streams)
+    layers.send_hand(rec, streams)
+    layers.send_plans(rec, streams)
+    scene = _scene(streams.facts.get("task", ""))
+    if scene is not None:
+        layers.send_scene(rec, scene)
+    layers.send_thetas(rec, features, series, streams.theta_star, streams.t_range_ns)
+    layers.send_events(rec, streams.events)
+    labels = tuple(s.label for s in series)
+    layers.send_info(rec, info_markdown(streams, labels, recovery))
+
+
+def _scene(task_name: str) -> Scene | None:
+    from phri_data.robot.kinematics import ArmKinematics
+    from phri_data.tasks import TASKS
+
+    try:
+        task = TASKS.get(task_name)
+    except PhriDataError:
+        return None
+    return task.scene(ArmKinematics())
+
+
+def _recovery(scan: McapScan, streams: SessionStreams) -> Recovery:
+    first, last = streams.t_range_ns
+    return Recovery(
+        messages=scan.message_count(),
+        chunks=scan.chunks,
+        damaged_chunks=scan.damaged_chunks,
+        bytes_read=scan.bytes_read,
+        file_bytes=scan.file_bytes,
+        seconds=(last - first) / 1e9,
+        reason=scan.stop_reason or "damaged chunks",
+    )
+
+
+def info_markdown(
+    streams: SessionStreams, learners: tuple[str, ...], recovery: Recovery | None
+) -> str:
+    """The metadata panel: session facts, human-model parameters, θ series, recovery note."""
+    facts = dict(streams.facts)
+    params = _json_object(facts.pop("human_params", ""))
+    lines = [f"# Session `{facts.get('session_id', '?')}`", ""]
+    if recovery is not None:
+        lines += [f"> **Damaged file:** {recovery.describe()}", ""]
+    lines += ["| fact | value |", "|---|---|"]
+    lines += [f"| {k} | `{v}` |" for k, v in sorted(facts.items())]
+    if params:
+        lines += ["", f"## Human model `{facts.get('human', '?')}`", "", "| parameter | value |"]
+        lines += ["|---|---|"] + [f"| {k} | {_fmt(v)} |" for k, v in sorted(params.items())]
+    if learners:
+        lines += ["", "## θ̂ series", ""] + [f"- {name}" for name in learners]
+    return "\n".join(lines) + "\n"
+
+
+def _fmt(value: object) -> str:
+    return f"{value:.4g}" if isinstance(value, float) else f"`{value}`"
+
+
+def _json_object(text: str) -> dict[str, object]:
+    try:
+        value = json.loads(text) if text else {}
+    except json.JSONDecodeError:
+        return {}
+    return value if isinstance(value, dict) else {}

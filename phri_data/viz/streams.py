@@ -1,0 +1,290 @@
+"""Decode the viewer's topics of a session MCAP into arrays (`SessionStreams`).
+
+The 1 kHz and hand-rate topics written by the project's recorder are fixed-size CDR messages:
+they are decoded in one numpy pass with the writer's own templates
+(`phri_data.schema.cdr.FixedLayout.decode`). Messages of any other layout (another writer, a
+different frame id) and the low-rate variable-size topics (paths, θ̂, events) go through
+``mcap_ros2``'s generic decoder, so a foreign but well-typed file still views.
+
+Every time is int64 ns of the MCAP log time (sim time since the session start for recorded
+sessions); positions are world frame (m), z up; covariances m².
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Final
+
+import numpy as np
+from mcap.records import Schema
+from mcap_ros2.decoder import DecoderFactory
+from numpy.typing import NDArray
+
+from phri_data.datasets.mcap_scan import McapScan
+from phri_data.errors import ViewerError
+from phri_data.robot.description import JOINT_NAMES
+from phri_data.schema import cdr
+from phri_data.schema.topics import WORLD_FRAME
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+
+VIEW_TOPICS: Final = (
+    "/ee_pose",
+    "/human/wrench",
+    "/human/joint_torque",
+    "/human/hand_measured",
+    "/human/hand_predicted",
+    "/human/hand_horizon",
+    "/plan",
+    "/plan/deformed",
+    "/learner/theta",
+    "/events",
+)
+"""Topics `phri view` decodes itself (the rest is left to Rerun's MCAP importer)."""
+
+SESSION_METADATA: Final = "session"
+"""Name of the MCAP Metadata record holding the session facts."""
+
+
+@dataclass(frozen=True)
+class TimedPaths:
+    """Line strips over time: ``t_ns`` (K,), ``paths[k]`` (W_k, 3) world m."""
+
+    t_ns: I64
+    paths: list[F64]
+
+
+@dataclass(frozen=True)
+class SessionStreams:
+    """What the viewer draws, decoded from one session MCAP (any field may be empty).
+
+    ee_* (N,) ns / (N, 3) m; wrench_* (N,) ns / (N, 6) [F N, τ N·m] at the EE in world axes;
+    tau_human_* (N,) ns / (N, 7) N·m; hand_measured_* (M,) / (M, 3); hand_predicted_* (M,),
+    (M, 3), (M, 3, 3) m²; theta_* (K,) ns / (K, F); events: (t_ns, JSON object) in time order.
+    """
+
+    facts: dict[str, str]
+    ee_t_ns: I64
+    ee_pos_world_m: F64
+    wrench_t_ns: I64
+    wrench_ee_N: F64
+    tau_human_t_ns: I64
+    tau_human_Nm: F64
+    hand_measured_t_ns: I64
+    hand_measured_world_m: F64
+    hand_predicted_t_ns: I64
+    hand_predicted_world_m: F64
+    hand_cov_world_m2: F64
+    hand_horizon: TimedPaths
+    plans: dict[str, TimedPaths]
+    theta_t_ns: I64
+    theta: F64
+    events: list[tuple[int, dict[str, Any]]] = field(default_factory=list)
+
+    @property
+    def feature_names(self) -> list[str]:
+        """The task's feature names from the session facts, or f0, f1, ... from θ̂'s width."""
+        names = _json_list(self.facts.get("feature_names"))
+        if names:
+            return [str(n) for n in names]
+        return [f"f{i}" for i in range(self.theta.shape[1] if self.theta.ndim == 2 else 0)]
+
+    @property
+    def theta_star(self) -> F64 | None:
+        """θ* (F,) from the session facts, None when unknown."""
+        values = _json_list(self.facts.get("theta_star"))
+        return np.asarray(values, dtype=np.float64) if values else None
+
+    @property
+    def t_range_ns(self) -> tuple[int, int]:
+        """(first, last) log time over the decoded streams; (0, 0) when empty."""
+        times = [t for t in (self.ee_t_ns, self.wrench_t_ns, self.theta_t_ns) if t.size]
+        if not times:
+            return (0, 0)
+        return (min(int(t[0]) for t in times), max(int(t[-1]) for t in times))
+
+
+def decode_streams(scan: McapScan) -> SessionStreams:
+    """Decode the `VIEW_TOPICS` of ``scan`` (see module docstring)."""
+    decoder = _GenericDecoder(scan)
+    ee = _fixed(scan, decoder, "/ee_pose", cdr.pose_stamped_layout(WORLD_FRAME), _pose_fields)
+    wrench = _fixed(
+        scan, decoder, "/human/wrench", cdr.wrench_stamped_layout(WORLD_FRAME), _wrench_fields
+    )
+    tau_t, tau = _joint_efforts(scan, decoder, "/human/joint_torque")
+    hand = _fixed(
+        scan, decoder, "/human/hand_measured", cdr.point_stamped_layout(WORLD_FRAME), _point_fields
+    )
+    pred = _fixed(
+        scan,
+        decoder,
+        "/human/hand_predicted",
+        cdr.pose_with_covariance_stamped_layout(WORLD_FRAME),
+        _pose_cov_fields,
+    )
+    theta_t, theta = _theta(scan, decoder)
+    return SessionStreams(
+        facts=dict(scan.metadata.get(SESSION_METADATA, {})),
+        ee_t_ns=ee["stamp"],
+        ee_pos_world_m=ee["position"].reshape(-1, 3),
+        wrench_t_ns=wrench["stamp"],
+        wrench_ee_N=wrench["wrench"].reshape(-1, 6),
+        tau_human_t_ns=tau_t,
+        tau_human_Nm=tau,
+        hand_measured_t_ns=hand["stamp"],
+        hand_measured_world_m=hand["point"].reshape(-1, 3),
+        hand_predicted_t_ns=pred["stamp"],
+        hand_predicted_world_m=pred["position"].reshape(-1, 3),
+        hand_cov_world_m2=pred["covariance"].reshape(-1, 6, 6)[:, :3, :3].copy(),
+        hand_horizon=_paths(scan, decoder, "/human/hand_horizon"),
+        plans={kind: _paths(scan, decoder, topic) for kind, topic in _PLAN_TOPICS.items()},
+        theta_t_ns=theta_t,
+        theta=theta,
+        events=_events(scan, decoder),
+    )
+
+
+_PLAN_TOPICS: Final = {"planned": "/plan", "deformed": "/plan/deformed"}
+
+
+class _GenericDecoder:
+    """``mcap_ros2`` decoding of one topic's messages, by the channel's own schema."""
+
+    def __init__(self, scan: McapScan) -> None:
+        self.scan = scan
+        self.factory = DecoderFactory()
+
+    def decode(self, topic: str) -> list[tuple[int, Any]]:
+        info = self.scan.schema_of(topic)
+        messages = self.scan.messages.get(topic, [])
+        if info is None or not messages:
+            return []
+        schema_id = next(c.schema_id for c in self.scan.channels.values() if c.topic == topic)
+        schema = Schema(id=schema_id, name=info.name, encoding=info.encoding, data=info.data)
+        decode = self.factory.decoder_for("cdr", schema)
+        if decode is None:
+            raise ViewerError(
+                f"{self.scan.path}: topic {topic}: no ROS 2 decoder for schema {info.name!r}"
+            )
+        out = []
+        for t_ns, payload in messages:
+            try:
+                out.append((t_ns, decode(payload)))
+            except Exception as err:  # a malformed payload must not crash the viewer
+                raise ViewerError(
+                    f"{self.scan.path}: topic {topic}: message at log time {t_ns} ns does not "
+                    f"decode as {info.name}: {err}"
+                ) from err
+        return out
+
+
+Fields = Callable[[Any], dict[str, list[float] | int]]
+
+
+def _fixed(
+    scan: McapScan, decoder: _GenericDecoder, topic: str, layout: cdr.FixedLayout, fields: Fields
+) -> dict[str, NDArray[Any]]:
+    """Slot arrays of ``topic`` (empty arrays when absent): template fast path, else generic."""
+    messages = scan.messages.get(topic, [])
+    info = scan.schema_of(topic)
+    if messages and info is not None and info.name == layout.schema_name:
+        decoded = layout.decode([payload for _, payload in messages])
+        if decoded is not None:
+            decoded["stamp"] = np.fromiter((t for t, _ in messages), np.int64, len(messages))
+            return decoded
+    rows = [(t, fields(msg)) for t, msg in decoder.decode(topic)]
+    out: dict[str, NDArray[Any]] = {"stamp": np.array([t for t, _ in rows], dtype=np.int64)}
+    for name, slot in layout.slots.items():
+        if slot.kind == "f64":
+            values = [r[name] for _, r in rows]
+            out[name] = np.asarray(values, dtype=np.float64).reshape(len(rows), slot.count)
+    return out
+
+
+def _xyz(v: Any) -> list[float]:
+    return [float(v.x), float(v.y), float(v.z)]
+
+
+def _pose_fields(msg: Any) -> dict[str, list[float] | int]:
+    o = msg.pose.orientation
+    return {"position": _xyz(msg.pose.position), "orientation": [o.x, o.y, o.z, o.w]}
+
+
+def _wrench_fields(msg: Any) -> dict[str, list[float] | int]:
+    return {"wrench": _xyz(msg.wrench.force) + _xyz(msg.wrench.torque)}
+
+
+def _point_fields(msg: Any) -> dict[str, list[float] | int]:
+    return {"point": _xyz(msg.point)}
+
+
+def _pose_cov_fields(msg: Any) -> dict[str, list[float] | int]:
+    pose = msg.pose.pose
+    o = pose.orientation
+    return {
+        "position": _xyz(pose.position),
+        "orientation": [o.x, o.y, o.z, o.w],
+        "covariance": [float(c) for c in msg.pose.covariance],
+    }
+
+
+def _joint_efforts(scan: McapScan, decoder: _GenericDecoder, topic: str) -> tuple[I64, F64]:
+    messages = scan.messages.get(topic, [])
+    layout = cdr.joint_state_layout(JOINT_NAMES, fields=("effort",))
+    decoded = layout.decode([payload for _, payload in messages]) if messages else None
+    if decoded is not None:
+        times = np.fromiter((t for t, _ in messages), np.int64, len(messages))
+        efforts = np.asarray(decoded["effort"], dtype=np.float64)
+        return times, efforts.reshape(len(messages), len(JOINT_NAMES))
+    rows = decoder.decode(topic)
+    if not rows:
+        return np.zeros(0, np.int64), np.zeros((0, 7))
+    width = max(len(msg.effort) for _, msg in rows)
+    efforts = np.full((len(rows), width), np.nan)
+    for i, (_, msg) in enumerate(rows):
+        efforts[i, : len(msg.effort)] = msg.effort
+    return np.array([t for t, _ in rows], dtype=np.int64), efforts
+
+
+def _paths(scan: McapScan, decoder: _GenericDecoder, topic: str) -> TimedPaths:
+    rows = decoder.decode(topic)
+    paths = [
+        np.array([_xyz(p.pose.position) for p in msg.poses], dtype=np.float64).reshape(-1, 3)
+        for _, msg in rows
+    ]
+    return TimedPaths(np.array([t for t, _ in rows], dtype=np.int64), paths)
+
+
+def _theta(scan: McapScan, decoder: _GenericDecoder) -> tuple[I64, F64]:
+    rows = decoder.decode("/learner/theta")
+    if not rows:
+        return np.zeros(0, np.int64), np.zeros((0, 0))
+    width = max(len(msg.data) for _, msg in rows)
+    theta = np.full((len(rows), width), np.nan)
+    for i, (_, msg) in enumerate(rows):
+        theta[i, : len(msg.data)] = msg.data
+    return np.array([t for t, _ in rows], dtype=np.int64), theta
+
+
+def _events(scan: McapScan, decoder: _GenericDecoder) -> list[tuple[int, dict[str, Any]]]:
+    out = []
+    for t_ns, msg in decoder.decode("/events"):
+        try:
+            event = json.loads(msg.data)
+        except json.JSONDecodeError:
+            event = {"kind": "text", "text": str(msg.data)}
+        out.append((t_ns, event if isinstance(event, dict) else {"kind": "text", "text": event}))
+    return sorted(out, key=lambda e: e[0])
+
+
+def _json_list(text: str | None) -> list[Any]:
+    if not text:
+        return []
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError:
+        return []
+    return value if isinstance(value, list) else []

@@ -1,0 +1,143 @@
+"""`phri view`: find the session, build its .rrd, then save, spawn a viewer or serve the web
+viewer.
+
+* ``PATH`` is a session MCAP, or a dataset folder plus ``--session ID`` (optional when the
+  dataset holds exactly one session).
+* Without ``--save``/``--serve`` the native viewer is spawned on the recording (written to
+  ``<tmp>/phri-view/<session>.rrd``); on Linux without ``DISPLAY``/``WAYLAND_DISPLAY`` that is
+  refused with a hint to use ``--save``.
+* ``--serve`` hosts the web viewer and its gRPC server with the ``rerun`` CLI bound to
+  127.0.0.1 only (``--bind`` says otherwise), prints the URL and serves until Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Final
+
+from phri_data.datasets.atomic import atomic_path
+from phri_data.datasets.reader import open_dataset
+from phri_data.errors import ViewerError
+from phri_data.recorders.tables import check_session_id
+from phri_data.viz.recording import RrdResult, build_rrd
+
+LOCALHOST: Final = "127.0.0.1"
+DEFAULT_WEB_PORT: Final = 9090
+DEFAULT_GRPC_PORT: Final = 9876
+
+
+@dataclass(frozen=True)
+class SessionSource:
+    """The MCAP to view and, when it came from a dataset, the dataset folder."""
+
+    mcap_path: Path
+    dataset_dir: Path | None
+
+
+def resolve_source(path: Path, session_id: str | None) -> SessionSource:
+    """The session MCAP named by ``path`` (file, or dataset folder + ``session_id``)."""
+    if path.is_dir():
+        ds = open_dataset(path)
+        ids = [entry.session_id for entry in ds]
+        if session_id is None:
+            if len(ids) != 1:
+                shown = ", ".join(ids[:5]) + (", ..." if len(ids) > 5 else "")
+                raise ViewerError(
+                    f"{path}: dataset holds {len(ids)} sessions; pass --session ID ({shown})"
+                )
+            session_id = ids[0]
+        ds.session(session_id)
+        mcap = path / "sessions" / f"{check_session_id(session_id)}.mcap"
+        if not mcap.is_file():
+            raise ViewerError(f"{mcap}: session {session_id!r} has no MCAP file")
+        return SessionSource(mcap, path)
+    if not path.exists():
+        raise ViewerError(f"{path}: no such file or dataset folder")
+    if session_id is not None:
+        raise ViewerError(f"{path}: --session applies to a dataset folder, not to an MCAP file")
+    return SessionSource(path, None)
+
+
+def default_rrd_path(session_id: str) -> Path:
+    folder = Path(tempfile.gettempdir()) / "phri-view"
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder / f"{check_session_id(session_id)}.rrd"
+
+
+def has_display() -> bool:
+    """False on Linux/BSD without an X11 or Wayland display (a headless machine)."""
+    if sys.platform.startswith(("win", "darwin")):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def rerun_cli() -> str:
+    """Path of the ``rerun`` executable that ships with rerun-sdk."""
+    here = Path(sys.executable).parent / "rerun"
+    found = str(here) if here.is_file() else shutil.which("rerun")
+    if not found:
+        raise ViewerError("the `rerun` command of rerun-sdk is not on PATH (pip install rerun-sdk)")
+    return found
+
+
+def spawn_viewer(rrd: Path) -> None:
+    """Open ``rrd`` in the native Rerun viewer (detached)."""
+    if not has_display():
+        raise ViewerError(
+            "no display found (DISPLAY and WAYLAND_DISPLAY are unset), so the Rerun viewer "
+            "cannot open here; use --save out.rrd and open it with `rerun out.rrd` on a machine "
+            "with a display, or --serve for the web viewer"
+        )
+    subprocess.Popen(
+        [rerun_cli(), str(rrd)],
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+
+
+def serve_command(
+    rrd: Path,
+    bind: str = LOCALHOST,
+    web_port: int = DEFAULT_WEB_PORT,
+    grpc_port: int = DEFAULT_GRPC_PORT,
+) -> list[str]:
+    """The ``rerun`` command line that serves ``rrd`` to the web viewer on ``bind``."""
+    return [
+        rerun_cli(),
+        "--serve-web",
+        "--bind",
+        bind,
+        "--web-viewer-port",
+        str(web_port),
+        "--port",
+        str(grpc_port),
+        str(rrd),
+    ]
+
+
+def web_url(bind: str, web_port: int, grpc_port: int) -> str:
+    host = LOCALHOST if bind in ("0.0.0.0", "::") else bind
+    return f"http://{host}:{web_port}/?url=rerun%2Bhttp://{host}:{grpc_port}/proxy"
+
+
+def view(
+    path: Path, session_id: str | None, evaluation: Path | None, save: Path | None
+) -> tuple[RrdResult, SessionSource]:
+    """Build the recording of the session at ``path``; to ``save`` or to `default_rrd_path`."""
+    source = resolve_source(path, session_id)
+    if evaluation is not None and not evaluation.is_dir():
+        raise ViewerError(f"{evaluation}: --evaluation must be a `phri evaluate` output folder")
+    if save is not None and save.suffix != ".rrd":
+        raise ViewerError(f"{save}: --save must name an .rrd file")
+    target = save or default_rrd_path(source.mcap_path.stem)
+    with atomic_path(target, make_parents=True) as tmp:
+        result = build_rrd(source.mcap_path, tmp, evaluation)
+    return dataclasses.replace(result, rrd_path=target), source

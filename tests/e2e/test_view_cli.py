@@ -1,0 +1,244 @@
+"""`phri view`: the .rrd of a session verifies and holds every layer DESIGN.md §9 asks for."""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from phri_data.cli.main import main
+from phri_data.datasets.mcap_scan import scan_mcap
+from helpers import rerun_cli, rrd_columns, rrd_rows, run_cli, tree_bytes
+
+SESSION = "cup-map-rational-s0-0000"
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("view") / "ds"
+    code = main(
+        [
+            "record",
+            "--task",
+            "cup",
+            "--learner",
+            "map",
+            "--sessions",
+            "1",
+            "--duration",
+            "6",
+            "--seed",
+            "0",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
+    assert code == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def evaluation(dataset: Path) -> Path:
+    out = dataset.parent / "eval"
+    code = main(
+        [
+            "evaluate",
+            str(dataset),
+            "--learners",
+            "map,qmdp,none",
+            "--mode",
+            "replay",
+            "--out",
+            str(out),
+        ]
+    )
+    assert code == 0
+    return out
+
+
+def _mcap(dataset: Path) -> Path:
+    return dataset / "sessions" / f"{SESSION}.mcap"
+
+
+def test_saved_rrd_verifies_and_has_every_layer(
+    dataset: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rrd = tmp_path / "s.rrd"
+    before = tree_bytes(dataset)
+    res = run_cli(capsys, "view", str(_mcap(dataset)), "--save", str(rrd))
+    assert res.code == 0, res.err
+    assert str(rrd) in res.out
+    assert rerun_cli("rrd", "verify", rrd).returncode == 0
+    cols = rrd_columns(rrd)
+    expected = {
+        ("/world/human/force", "Arrows3D:vectors"),
+        ("/world/human/force", "Arrows3D:origins"),
+        ("/plots/force/magnitude", "Scalars:scalars"),
+        ("/world/human/hand_measured", "Points3D:positions"),
+        ("/world/human/hand_predicted", "Ellipsoids3D:half_sizes"),
+        ("/world/human/hand_predicted", "Ellipsoids3D:centers"),
+        ("/world/human/hand_horizon", "LineStrips3D:strips"),
+        ("/world/paths/planned", "LineStrips3D:strips"),
+        ("/world/paths/deformed", "LineStrips3D:strips"),
+        ("/world/paths/executed", "LineStrips3D:strips"),
+        ("/world/scene/table", "Boxes3D:half_sizes"),
+        ("/world/scene/start", "Arrows3D:vectors"),
+        ("/world/scene/goal", "Arrows3D:vectors"),
+        ("/plots/theta/cup/recorded", "Scalars:scalars"),
+        ("/plots/theta/cup/true", "Scalars:scalars"),
+        ("/events/log", "TextLog:text"),
+        ("/session/info", "TextDocument:text"),
+        ("/tf", "Transform3D:quaternion"),
+    }
+    assert expected <= cols, sorted(expected - cols)
+    geometry = {c for e, c in cols if e.startswith("/j2s7s300/visual_geometries/")}
+    assert {"Cylinders3D:radii", "Ellipsoids3D:half_sizes"} <= geometry
+    rows = rrd_rows(rrd)
+    n_wrench = len(scan_mcap(_mcap(dataset), ["/human/wrench"]).messages["/human/wrench"])
+    assert rows[("/world/human/force", "Arrows3D:vectors")] == n_wrench
+    assert tree_bytes(dataset) == before
+
+
+def test_evaluation_adds_one_theta_series_per_learner(
+    dataset: Path, evaluation: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rrd = tmp_path / "e.rrd"
+    res = run_cli(
+        capsys,
+        "view",
+        str(dataset),
+        "--session",
+        SESSION,
+        "--evaluation",
+        str(evaluation),
+        "--save",
+        str(rrd),
+    )
+    assert res.code == 0, res.err
+    assert "map (replay)" in res.out and "qmdp (replay)" in res.out
+    assert rerun_cli("rrd", "verify", rrd).returncode == 0
+    cols = rrd_columns(rrd)
+    for feature in ("efficiency", "cup"):
+        for learner in ("recorded", "map", "qmdp", "true"):
+            assert (f"/plots/theta/{feature}/{learner}", "Scalars:scalars") in cols
+
+
+def test_truncated_mcap_is_recovered(
+    dataset: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    data = _mcap(dataset).read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * 0.6)])
+    rrd = tmp_path / "cut.rrd"
+    res = run_cli(capsys, "view", str(cut), "--save", str(rrd))
+    assert res.code == 0, res.err
+    scan = scan_mcap(cut)
+    assert not scan.complete and scan.chunks > 0
+    assert f"recovered {scan.message_count()} messages in {scan.chunks} complete chunks" in res.out
+    assert rerun_cli("rrd", "verify", rrd).returncode == 0
+    rows = rrd_rows(rrd)
+    # Rerun's importer saw every recovered message (a bare convert would give an empty .rrd)
+    assert rows[("/tf", "Transform3D:quaternion")] >= len(scan.messages["/tf"])
+    assert rows[("/world/human/force", "Arrows3D:vectors")] == len(scan.messages["/human/wrench"])
+    assert cut.read_bytes() == data[: int(len(data) * 0.6)]
+
+
+@pytest.mark.parametrize(
+    "case", ["not-mcap", "empty", "no-session", "unknown-session", "not-dataset"]
+)
+def test_bad_input_is_one_line_and_exit_2(
+    case: str, dataset: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    if case == "not-mcap":
+        bad = tmp_path / "notes.mcap"
+        bad.write_text("hello\n")
+        args = [str(bad)]
+    elif case == "empty":
+        bad = tmp_path / "empty.mcap"
+        bad.write_bytes(b"")
+        args = [str(bad)]
+    elif case == "no-session":
+        args = [str(dataset), "--session", "nope"]
+    elif case == "unknown-session":
+        args = [str(_mcap(dataset)), "--session", SESSION]
+    else:
+        (tmp_path / "folder").mkdir()
+        args = [str(tmp_path / "folder")]
+    rrd = tmp_path / "x.rrd"
+    res = run_cli(capsys, "view", *args, "--save", str(rrd))
+    assert res.code == 2
+    assert res.err.startswith("phri: error: ") and res.err.count("\n") == 1, res.err
+    assert "Traceback" not in res.err
+    assert not rrd.exists()
+
+
+def test_no_display_suggests_save(
+    dataset: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    res = run_cli(capsys, "view", str(_mcap(dataset)))
+    assert res.code == 2
+    assert "no display" in res.err and "--save" in res.err
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_serve_binds_localhost_and_prints_url(dataset: Path) -> None:
+    web, grpc = _free_port(), _free_port()
+    env = {**os.environ, "RERUN_ANALYTICS": "0"}
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "phri_data.cli.main",
+            "view",
+            str(_mcap(dataset)),
+            "--serve",
+            "--web-port",
+            str(web),
+            "--grpc-port",
+            str(grpc),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+        env=env,
+        start_new_session=True,
+    )
+    try:
+        url = ""
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            if "serving the web viewer at" in line:
+                url = line.split(" at ", 1)[1].strip()
+                break
+        assert url.startswith(f"http://127.0.0.1:{web}/")
+        deadline = time.monotonic() + 30
+        while True:
+            try:
+                socket.create_connection(("127.0.0.1", web), timeout=1).close()
+                break
+            except OSError:
+                assert time.monotonic() < deadline, "web viewer never listened"
+                time.sleep(0.2)
+        for port in (web, grpc):
+            listening = subprocess.run(
+                ["ss", "-ltnH", f"sport = :{port}"], capture_output=True, text=True, check=False
+            )
+            local = {line.split()[3] for line in listening.stdout.splitlines() if line.strip()}
+            if listening.returncode == 0 and local:  # `ss` is there: check every listener
+                assert local == {f"127.0.0.1:{port}"}, local
+    finally:
+        os.killpg(proc.pid, 15)
+        proc.wait(timeout=30)
