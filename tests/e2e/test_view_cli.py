@@ -10,10 +10,10 @@ import time
 from pathlib import Path
 
 import pytest
+from helpers import rerun_cli, rrd_columns, rrd_rows, run_cli, tree_bytes
 
 from phri_data.cli.main import main
 from phri_data.datasets.mcap_scan import scan_mcap
-from helpers import rerun_cli, rrd_columns, rrd_rows, run_cli, tree_bytes
 
 SESSION = "cup-map-rational-s0-0000"
 
@@ -97,6 +97,9 @@ def test_saved_rrd_verifies_and_has_every_layer(
         ("/tf", "Transform3D:quaternion"),
     }
     assert expected <= cols, sorted(expected - cols)
+    views = {c for e, c in cols if e.startswith("/view/")}
+    assert ("/viewport", "ViewportBlueprint:root_container") in cols  # the default layout
+    assert "SpatialInformation:target_frame" in views and "ViewBlueprint:space_origin" in views
     geometry = {c for e, c in cols if e.startswith("/j2s7s300/visual_geometries/")}
     assert {"Cylinders3D:radii", "Ellipsoids3D:half_sizes"} <= geometry
     rows = rrd_rows(rrd)

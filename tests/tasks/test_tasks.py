@@ -19,6 +19,7 @@ from phri_data.tasks import features as feat
 from phri_data.tasks.study import STUDY_CONFIGS_DEG
 
 OBJECTIVE = [n for n in TASKS.names() if TASKS.get(n).kind == "objective"]
+CORL = [n for n in OBJECTIVE if getattr(TASKS.get(n), "study", "") == "corl2017"]
 
 
 @pytest.fixture(scope="module")
@@ -33,13 +34,14 @@ def straight_line(task: Task, n: int | None = None) -> np.ndarray:
 
 
 def test_registry_holds_every_task() -> None:
-    assert TASKS.names() == ["cup", "human", "laptop", "reach", "table", "transport"]
-    assert sorted(OBJECTIVE) == ["cup", "human", "laptop", "table"]
+    assert TASKS.names() == ["cup", "cup-table", "human", "laptop", "reach", "table", "transport"]
+    assert sorted(OBJECTIVE) == ["cup", "cup-table", "human", "laptop", "table"]
+    assert sorted(CORL) == ["cup", "human", "laptop", "table"]
     for name in TASKS.names():
         task = TASKS.get(name)
         assert isinstance(task, Task)
         assert task.name == name
-    with pytest.raises(RegistryError, match="valid: cup, human, laptop, reach, table, transport"):
+    with pytest.raises(RegistryError, match="valid: cup, cup-table, human, laptop, reach, table"):
         TASKS.get("mug")
     with pytest.raises(RegistryError, match="already registered"):
         TASKS.register("cup", TASKS.get("cup"))
@@ -74,10 +76,48 @@ def test_study_constants(
     np.testing.assert_allclose(task.clip_theta([0.0, -2.0]), [1.0, 0.0])
 
 
+def test_hri2018_cup_table_constants() -> None:
+    task = TASKS.get("cup-table")
+    assert isinstance(task, StudyTask)
+    assert (task.study, task.study_task_id) == ("hri2018", 2)
+    assert task.feature_names == ("efficiency", "cup", "table")
+    assert (task.theta0, task.theta_star) == ((1.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+    assert task.update_gain == (0.0, 2.0, 2.0)
+    assert (task.theta_min, task.theta_max) == ((1.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+    np.testing.assert_allclose(
+        task.start_q_rad,
+        np.deg2rad(STUDY_CONFIGS_DEG["pick_basic_EEtilt"]) + STUDY_JOINT_OFFSET_RAD,
+        atol=1e-12,
+    )
+    np.testing.assert_allclose(
+        task.goal_q_rad,
+        np.deg2rad(STUDY_CONFIGS_DEG["place_pose"]) + STUDY_JOINT_OFFSET_RAD,
+        atol=1e-12,
+    )
+
+
+def test_cup_table_start_goal_match_the_hri2018_plans(shared_datasets: Path) -> None:
+    """Every logged task-2 plan of HRI 2018 starts at the cup-table start; the original (t = 0)
+    plans end at its goal."""
+    import json
+
+    folder = shared_datasets / "iact_hri2018" / "replanned"
+    task = TASKS.get("cup-table")
+    files = sorted(folder.glob("replanned*2[AB]?.json"))
+    assert len(files) == 48
+    tol = np.deg2rad(0.01)
+    for path in files:
+        logged = json.loads(path.read_text())
+        for plan in (np.asarray(v) + STUDY_JOINT_OFFSET_RAD for v in logged.values() if v):
+            np.testing.assert_allclose(plan[0], task.start_q_rad, atol=tol)
+        original = np.asarray(logged["0.0"]) + STUDY_JOINT_OFFSET_RAD
+        np.testing.assert_allclose(original[-1], task.goal_q_rad, atol=tol)
+
+
 def test_start_goal_match_the_study_original_plans(shared_datasets: Path) -> None:
     """The first/last waypoint of each task's original plan is the configured start/goal."""
     folder = shared_datasets / "iact_corl2017" / "original"
-    for name in OBJECTIVE:
+    for name in CORL:
         task = TASKS.get(name)
         files = sorted(folder.glob(f"original?{task.study_task_id}A1.csv"))
         assert files, f"no original plans for task {task.study_task_id}"
@@ -166,8 +206,8 @@ def test_gradients_match_finite_differences(
     rng = np.random.default_rng(11)
     xi = straight_line(task) + rng.normal(0.0, 0.05, size=(31, 7))
     values, grads = task.features_and_gradients(xi, kin, smoothing=smoothing)
-    assert values[1] > 0.1  # the task feature is active on this trajectory
-    assert grads.shape == (2, 31, 7)
+    assert np.all(values[1:] > 0.1)  # every task feature is active on this trajectory
+    assert grads.shape == (len(task.feature_names), 31, 7)
     numeric = central_differences(task, xi, kin, smoothing=smoothing)
     scale = np.abs(grads).max()
     np.testing.assert_allclose(grads, numeric, rtol=1e-5, atol=1e-5 * scale)
@@ -229,15 +269,17 @@ def test_feature_properties(xi: np.ndarray, name: str) -> None:
     kin = ArmKinematics()
     task = TASKS.get(name)
     values, grads = task.features_and_gradients(xi, kin)
-    assert values.shape == (2,) and grads.shape == (2, *xi.shape)
+    n_feat = len(task.feature_names)
+    assert values.shape == (n_feat,) and grads.shape == (n_feat, *xi.shape)
     assert np.all(np.isfinite(values)) and np.all(np.isfinite(grads))
     assert values[0] >= 0.0  # efficiency
-    if name != "table":  # the table feature is a height and may be negative
-        assert values[1] >= 0.0
-    # Smoothing lowers |·| and max(0, ·) by at most δ/2 per sample.
     smooth = task.features(xi, kin, smoothing=0.05)
-    n_samples = (len(xi) - 1) * (4 if name in ("laptop", "human") else 2)
-    assert values[1] - 0.025 * n_samples - 1e-12 <= smooth[1] <= values[1] + 1e-12
+    for k, feature in enumerate(task.feature_names[1:], start=1):
+        if feature != "table":  # the table feature is a height and may be negative
+            assert values[k] >= 0.0
+        # Smoothing lowers |·| and max(0, ·) by at most δ/2 per sample.
+        n_samples = (len(xi) - 1) * {"laptop": 4, "human": 4, "cup": 2}.get(feature, 0)
+        assert values[k] - 0.025 * n_samples - 1e-12 <= smooth[k] <= values[k] + 1e-12
 
 
 def test_constant_trajectory_has_zero_efficiency(kin: ArmKinematics) -> None:

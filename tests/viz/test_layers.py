@@ -25,7 +25,9 @@ def test_ellipsoid_axes_are_2_sigma_along_the_principal_axes(
     axes = Rotation.from_quat(q[0]).as_matrix()
     rebuilt = axes @ np.diag(np.square(half[0] / 2)) @ axes.T
     np.testing.assert_allclose(rebuilt, cov, atol=1e-9)
-    np.testing.assert_allclose(np.sort(half[0]), np.sort(2 * np.asarray(sigmas)), rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(
+        np.sort(half[0]), np.sort(2 * np.asarray(sigmas)), rtol=1e-6, atol=1e-7
+    )
 
 
 def _streams(t_ns: np.ndarray, pos: np.ndarray) -> SessionStreams:
