@@ -53,6 +53,9 @@ def evaluate(
     mode: str = typer.Option("replay", help="replay or closed-loop."),
     out: Path = typer.Option(..., help="Output directory (must be empty or new)."),
     jobs: int = typer.Option(1, help="Session × learner jobs run in parallel (process pool)."),
+    executor: str = typer.Option(
+        "process", help="process (local pool of --jobs) or ray (RAY_ADDRESS, else a local Ray)."
+    ),
     skip_invalid: bool = typer.Option(
         False, help="Report and skip invalid sessions (e.g. NaN forces) instead of stopping."
     ),
@@ -89,6 +92,7 @@ def evaluate(
             mode,
             out,
             jobs=jobs,
+            executor=executor,
             progress=callback,
             skip_invalid=skip_invalid,
             overwrite=overwrite,

@@ -59,6 +59,9 @@ def record(
     seed: int = typer.Option(0, help="Base seed; session i uses SeedSequence([seed, i])."),
     out: Path = typer.Option(..., help="Output dataset directory (must be empty or new)."),
     jobs: int = typer.Option(1, help="Sessions run in parallel in a local process pool."),
+    executor: str = typer.Option(
+        "process", help="process (local pool of --jobs) or ray (RAY_ADDRESS, else a local Ray)."
+    ),
     duration: float = typer.Option(0.0, help="Session length in s (0: the task's own, 15 s)."),
     human_param: list[str] = typer.Option(
         [], help="Override a human parameter, KEY=VALUE (repeatable)."
@@ -96,5 +99,7 @@ def record(
         learner_params=params,
     )
     with progress_bar(f"recording {task}/{learner}", enabled=not quiet) as callback:
-        result = record_dataset([config], out, jobs=jobs, overwrite=overwrite, progress=callback)
+        result = record_dataset(
+            [config], out, jobs=jobs, executor=executor, overwrite=overwrite, progress=callback
+        )
     typer.echo(f"wrote {len(result.session_ids)} sessions to {result.out_dir}")

@@ -6,11 +6,15 @@ Steps, in this order (nothing is written before step 5, so a failed run writes n
    (`phri_data.evaluators.outputs.check_out_dir`);
 2. open the dataset (`phri_data.datasets.reader.open_dataset`) and check every session
    (steps table present and finite; closed-loop: a stored config that can be re-simulated).
-   An invalid session stops the run, or with ``skip_invalid`` is reported and left out;
+   An invalid session stops the run, or with ``skip_invalid`` is reported and left out.
+   Imported reference sessions (optimal demonstrations, no interaction) are left out and
+   counted (`phri_data.evaluators.study_logs`);
 3. one job per (session × learner); a learner that does not apply to the session's task kind
-   (``learner.applies_to``) gets a ``not-applicable`` row with null metrics instead of a job;
-4. run the jobs in-process (``jobs = 1``) or in a spawned local process pool; results are
-   placed by job index, so every output is byte-identical for any ``jobs``;
+   (``learner.applies_to``) gets a ``not-applicable`` row with null metrics instead of a job.
+   Imported study sessions replay their logged ~10 Hz rows (``EvalJob.logged``);
+4. run the jobs on an executor (`phri_data.datasets.executors`: in-process for ``jobs = 1``,
+   a spawned local process pool, or Ray); results come back in job order, so every output is
+   byte-identical for any ``jobs`` and executor;
 5. statistics, then ``metrics.parquet``, ``thetas.parquet``, ``summary.parquet``, PNG plots,
    ``report.md`` and ``evaluation.json`` (`phri_data.evaluators.outputs`), each atomically.
 
@@ -19,17 +23,14 @@ The input dataset is only read, never written.
 
 from __future__ import annotations
 
-import multiprocessing
-import os
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
-from contextlib import contextmanager
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from phri_data.datasets.executors import make_executor
 from phri_data.datasets.reader import Dataset, check_config, open_dataset
 from phri_data.errors import DatasetError, EvaluationError, PhriDataError
 from phri_data.evaluators import outputs
@@ -38,6 +39,12 @@ from phri_data.evaluators.metrics import METRIC_COLUMNS
 from phri_data.evaluators.plots import PLOT_METRICS, metric_plot, theta_plot
 from phri_data.evaluators.report import ReportInput, render_report
 from phri_data.evaluators.statistics import N_RESAMPLES, summary_rows
+from phri_data.evaluators.study_logs import (
+    citations,
+    comparison_rows,
+    is_logged,
+    is_reference,
+)
 from phri_data.evaluators.tables import (
     METRICS_SCHEMA,
     STATUS_NOT_APPLICABLE,
@@ -61,6 +68,7 @@ class EvaluationResult:
     summary: list[dict[str, Any]] = field(default_factory=list)
     skipped: dict[str, str] = field(default_factory=dict)
     files: list[str] = field(default_factory=list)
+    references: list[str] = field(default_factory=list)
 
 
 def evaluate(
@@ -70,6 +78,7 @@ def evaluate(
     out_dir: str | Path,
     *,
     jobs: int = 1,
+    executor: str = "process",
     progress: ProgressCallback | None = None,
     skip_invalid: bool = False,
     overwrite: bool = False,
@@ -88,12 +97,13 @@ def evaluate(
         raise EvaluationError(f"--mode {mode!r}: choose one of {', '.join(MODES)}")
     if jobs < 1:
         raise EvaluationError(f"--jobs must be >= 1, got {jobs}")
+    make_executor(executor, jobs)  # unknown executor (or Ray missing): fail before any work
     ds = dataset if isinstance(dataset, Dataset) else open_dataset(dataset)
     out = Path(out_dir)
     outputs.check_out_dir(out, ds.path, overwrite)
     valid, skipped = check_sessions(ds, mode, skip_invalid)
     plan, rows = plan_jobs(ds, valid, names, mode, params)
-    outcomes = run_jobs(plan, jobs, progress)
+    outcomes = run_jobs(plan, jobs, progress, executor)
     by_key = {(o.session_id, o.learner): o for o in outcomes}
     for row in rows:
         outcome = by_key.get((row["session_id"], row["learner"]))
@@ -106,7 +116,13 @@ def evaluate(
         n_resamples=n_resamples,
     )
     result = EvaluationResult(
-        out_dir=out, mode=mode, learners=names, metrics=rows, summary=summary, skipped=skipped
+        out_dir=out,
+        mode=mode,
+        learners=names,
+        metrics=rows,
+        summary=summary,
+        skipped=skipped,
+        references=[e.session_id for e in ds if is_reference(e.row)],
     )
     result.files = _write(ds, result, outcomes, overwrite)
     return result
@@ -155,6 +171,8 @@ def check_sessions(ds: Dataset, mode: str, skip_invalid: bool) -> tuple[list[str
     valid, skipped = [], {}
     for entry in ds:
         sid = entry.session_id
+        if is_reference(entry.row):
+            continue  # an optimal demonstration: nothing to replay or re-simulate
         try:
             ds.check_session(sid)
             where = f"{ds.sessions_table}: session {sid!r}"
@@ -230,62 +248,32 @@ def plan_jobs(
                         index=int(row.get("index") or 0),
                         theta_star=None if theta_star is None else tuple(map(float, theta_star)),
                         learner_params=(learner_params or {}).get(name, ()),
+                        logged=is_logged(row),
                     )
                 )
     return plan, rows
 
 
 def run_jobs(
-    plan: Sequence[EvalJob], jobs: int, progress: ProgressCallback | None = None
+    plan: Sequence[EvalJob],
+    jobs: int,
+    progress: ProgressCallback | None = None,
+    executor: str = "process",
 ) -> list[JobOutcome]:
-    """Run every job (in-process or in a spawned pool of `jobs`); outcomes in `plan` order.
+    """Run every job on `executor` with `jobs` at a time; outcomes in `plan` order.
 
     A job's PhriDataError becomes an EvaluationError here (remaining jobs are cancelled).
     """
+    runner = make_executor(executor, jobs)
     total = len(plan)
     if progress:
         progress(0, total)
-    results: list[JobOutcome | None] = [None] * total
-    if jobs == 1 or total <= 1:
-        for i, job in enumerate(plan):
-            results[i] = _checked(run_job(job))
-            if progress:
-                progress(i + 1, total)
-    else:
-        ctx = multiprocessing.get_context("spawn")
-        with (
-            _single_threaded_blas_children(),
-            ProcessPoolExecutor(max_workers=min(jobs, total), mp_context=ctx) as pool,
-        ):
-            futures: dict[Future[JobOutcome], int] = {
-                pool.submit(run_job, job): i for i, job in enumerate(plan)
-            }
-            try:
-                for done, fut in enumerate(as_completed(futures), start=1):
-                    results[futures[fut]] = _checked(fut.result())
-                    if progress:
-                        progress(done, total)
-            except BaseException:
-                pool.shutdown(wait=True, cancel_futures=True)
-                raise
-    return [r for r in results if r is not None]
-
-
-@contextmanager
-def _single_threaded_blas_children() -> Iterator[None]:
-    """Spawned workers start with one BLAS thread each (unless the caller chose), as under
-    the `phri` CLI: the pool is the parallelism, and extra BLAS threads in the planner's small
-    solves only oversubscribe the cores (3-4x slower on 2 cores). The variables are set while
-    the workers start and restored afterwards; the calling process is unaffected."""
-    names = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-    added = [n for n in names if n not in os.environ]
-    for name in added:
-        os.environ[name] = "1"
-    try:
-        yield
-    finally:
-        for name in added:
-            os.environ.pop(name, None)
+    results = []
+    for done, outcome in enumerate(runner.map_ordered(run_job, plan), start=1):
+        results.append(_checked(outcome))
+        if progress:
+            progress(done, total)
+    return results
 
 
 def _checked(outcome: JobOutcome) -> JobOutcome:
@@ -331,6 +319,8 @@ def _write(
         star = np.asarray(spec.theta_star, dtype=np.float64)
         if theta_plot(out / rel, task, tuple(spec.feature_names), star, runs):
             plots.append(rel)
+    final_thetas = {(o.session_id, o.learner): o.theta[-1] for o in outcomes if o.theta}
+    session_rows = {e.session_id: e.row for e in ds if e.row is not None}
     text = render_report(
         ReportInput(
             dataset=str(ds.path),
@@ -343,6 +333,9 @@ def _write(
             summary=result.summary,
             skipped=result.skipped,
             plots=plots,
+            study_rows=comparison_rows(session_rows, result.metrics, final_thetas),
+            study_citations=citations(list(session_rows.values())),
+            references=len(result.references),
         )
     )
     files += [*plots, outputs.write_text(out, outputs.REPORT_FILE, text)]
@@ -357,6 +350,8 @@ def _write(
         "sessions": list(dict.fromkeys(r["session_id"] for r in result.metrics)),
         "skipped": dict(sorted(result.skipped.items())),
     }
+    if result.references:
+        facts["reference_sessions"] = list(result.references)
     files.append(outputs.write_marker(out, facts, files))
     return files
 

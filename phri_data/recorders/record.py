@@ -7,20 +7,20 @@ rewrites ``tables/{sessions,corrections,plans}.parquet`` and ``dataset.json``, w
 completed files (with their sha256). A killed recorder therefore leaves a manifest that names no
 partial file, and every flushed second of the interrupted MCAP readable.
 
-Sessions run in a local process pool (``jobs``); results are committed in session order and
-no output depends on scheduling, so ``--jobs 1`` and ``--jobs N`` give byte-identical datasets.
+Sessions run on an executor (a local process pool of ``jobs`` by default, or Ray); results
+are committed in session order and no output depends on scheduling, so ``--jobs 1``,
+``--jobs N`` and ``--executor ray`` give byte-identical datasets.
 """
 
 from __future__ import annotations
 
-import multiprocessing
 import shutil
 from collections.abc import Callable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from phri_data.datasets.executors import make_executor
 from phri_data.datasets.manifest import sha256_file, write_manifest
 from phri_data.errors import ConfigError, RecorderError
 from phri_data.recorders.config import RecordConfig, SessionConfig
@@ -69,13 +69,14 @@ def record_dataset(
     out_dir: Path,
     *,
     jobs: int = 1,
+    executor: str = "process",
     overwrite: bool = False,
     name: str | None = None,
     progress: ProgressCallback | None = None,
 ) -> RecordResult:
-    """Record every session of `configs` into the dataset `out_dir`."""
-    if jobs < 1:
-        raise ConfigError(f"--jobs must be >= 1, got {jobs}")
+    """Record every session of `configs` into the dataset `out_dir`, the sessions running on
+    `executor` (`phri_data.datasets.executors.EXECUTORS`) with `jobs` at a time."""
+    runner = make_executor(executor, jobs)  # unknown name or bad jobs: fail before writing
     sessions = [s for c in configs for s in c.session_configs()]
     ids = [s.session_id for s in sessions]
     if len(set(ids)) != len(ids):
@@ -86,22 +87,18 @@ def record_dataset(
     total = len(sessions)
     if progress:
         progress(0, total)
-    if jobs == 1 or total == 1:
-        for i, cfg in enumerate(sessions):
-            committer.commit(record_session(cfg, out_dir))
-            if progress:
-                progress(i + 1, total)
-    else:
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=min(jobs, total), mp_context=ctx) as pool:
-            futures: list[Future[SessionOutcome]] = [
-                pool.submit(record_session, cfg, out_dir) for cfg in sessions
-            ]
-            for i, fut in enumerate(futures):
-                committer.commit(fut.result())
-                if progress:
-                    progress(i + 1, total)
+    tasks = [(cfg, out_dir) for cfg in sessions]
+    for i, outcome in enumerate(runner.map_ordered(record_session_task, tasks)):
+        committer.commit(outcome)
+        if progress:
+            progress(i + 1, total)
     return RecordResult(out_dir=out_dir, session_ids=ids, rows=committer.rows)
+
+
+def record_session_task(task: tuple[SessionConfig, Path]) -> SessionOutcome:
+    """One executor task: record ``task = (config, dataset_dir)``."""
+    config, dataset_dir = task
+    return record_session(config, dataset_dir)
 
 
 def _validate_names(sessions: Sequence[SessionConfig]) -> None:

@@ -1,0 +1,69 @@
+"""Executors: the same per-session tasks on a local process pool and on a real local Ray
+cluster give byte-identical datasets and evaluations."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from phri_data.datasets.executors import EXECUTORS, make_executor
+from phri_data.errors import ConfigError, RegistryError
+from phri_data.evaluators.evaluate import evaluate
+from phri_data.recorders.config import RecordConfig
+from phri_data.recorders.record import record_dataset
+
+
+def _square(x: int) -> int:
+    return x * x
+
+
+def _tree(root: Path) -> dict[str, bytes]:
+    return {
+        p.relative_to(root).as_posix(): p.read_bytes()
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
+
+
+CONFIG = RecordConfig(
+    task="cup", learner="map", human="rational", sessions=3, seed=4, duration_s=2.0
+)
+
+
+def test_registry_names_and_bad_arguments() -> None:
+    assert {"process", "ray"} <= set(EXECUTORS.names())
+    with pytest.raises(RegistryError, match=r"valid: .*process"):
+        make_executor("slurm", 2)
+    with pytest.raises(ConfigError, match="--jobs"):
+        make_executor("process", 0)
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_process_executor_keeps_submission_order(jobs: int) -> None:
+    assert list(make_executor("process", jobs).map_ordered(_square, [3, 1, 2])) == [9, 1, 4]
+
+
+@pytest.mark.slow
+def test_ray_record_and_evaluate_equal_process_bytes(tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    outs = {}
+    for executor, jobs in (("process", 1), ("ray", 2)):
+        ds = tmp_path / executor / "ds"
+        record_dataset([CONFIG], ds, jobs=jobs, executor=executor)
+        ev = tmp_path / executor / "ev"
+        evaluate(ds, ["map", "none"], "replay", ev, jobs=jobs, executor=executor)
+        outs[executor] = (_tree(ds), _tree(ev))
+    assert outs["ray"][0] == outs["process"][0]
+    ev_ray, ev_proc = outs["ray"][1], outs["process"][1]
+    assert ev_ray.keys() == ev_proc.keys()
+    for rel in ev_proc:  # report.md and evaluation.json name the input folder, which differs
+        want = ev_proc[rel].replace(b"/process/", b"/ray/")
+        if rel == "evaluation.json":
+            ray_json, want_json = json.loads(ev_ray[rel]), json.loads(want)
+            for doc in (ray_json, want_json):
+                del doc["files"]["report.md"]
+            assert ray_json == want_json
+        else:
+            assert ev_ray[rel] == want, rel
