@@ -1,5 +1,6 @@
-"""`phri demo`: record the study tasks with and without learning, summarise, and (unless
-``--no-check``) run the CoRL 2017 scientific check in closed loop."""
+"""`phri demo`: record the study tasks with and without learning, summarise, import the real
+CoRL 2017 logs when they are at hand, and (unless ``--no-check``) run the CoRL 2017 scientific
+check in closed loop."""
 
 from __future__ import annotations
 
@@ -16,17 +17,20 @@ Records cup, table and laptop sessions with none and map, prints effort per task
 and reproduces the direction of the CoRL 2017 results (map vs none, closed loop, 10 simulated
 participants per task, paired tests).
 
-Writes DIR/dataset (open a session with `rerun DIR/dataset/sessions/<id>.mcap`) and
-DIR/scientific-check (dataset, evaluation with report.md and plots, scientific_check.md).
+When the CoRL 2017 study logs are present (--study-logs PATH, else $PHRI_SHARED_DATASETS/iact_corl2017 or ../shared/datasets/iact_corl2017), imports its cup, table and laptop sessions into DIR/study-logs and prints effort, interaction time and cost per task for methods A and B; otherwise says so and skips.
+
+Writes DIR/dataset (open a session with `rerun DIR/dataset/sessions/<id>.mcap`), DIR/study-logs and DIR/scientific-check (dataset, evaluation with report.md and plots, scientific_check.md).
 
 Example:
 
   phri demo --out phri-demo
-"""
+
+  phri demo --out phri-demo --study-logs ~/iact_control/src/data/experimental
+"""  # noqa: E501
 
 DEMO_TASKS = ("cup", "table", "laptop")
 DEMO_LEARNERS = ("none", "map")
-DEMO_PARTS = ("dataset", "scientific-check")
+DEMO_PARTS = ("dataset", "study-logs", "scientific-check")
 
 
 def prepare_demo_dir(out: Path) -> None:
@@ -52,6 +56,9 @@ def demo(
     seed: int = typer.Option(0, help="Base seed."),
     jobs: int = typer.Option(2, help="Parallel sessions."),
     check: bool = typer.Option(True, help="Run the CoRL 2017 scientific check (~2 min)."),
+    study_logs: Path | None = typer.Option(
+        None, help="The CoRL 2017 log folder (default: ../shared/datasets/iact_corl2017)."
+    ),
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
     from phri_data.cli.progress import progress_bar
@@ -77,6 +84,7 @@ def demo(
     typer.echo(
         f"query with DuckDB:  duckdb -c \"SELECT * FROM '{dataset}/tables/sessions.parquet'\""
     )
+    _study_logs_section(out / "study-logs", study_logs, quiet)
     if not check:
         return
     typer.echo("")
@@ -84,3 +92,24 @@ def demo(
         outcome = run_scientific_check(out / "scientific-check", jobs=jobs, progress=callback)
     typer.echo(outcome.text())
     typer.echo(f"wrote the check to {out / 'scientific-check'}")
+
+
+def _study_logs_section(out: Path, folder: Path | None, quiet: bool) -> None:
+    """Import the CoRL 2017 cup/table/laptop logs (+ references) and print their table."""
+    from phri_data.cli.progress import progress_bar
+    from phri_data.datasets.importers import IMPORTERS
+    from phri_data.datasets.importers.run import import_study
+    from phri_data.datasets.importers.summary import CORL_TASKS, corl_table, default_corl_folder
+
+    source = folder if folder is not None else default_corl_folder()
+    typer.echo("")
+    if not (source / "force").is_dir():
+        typer.echo(f"real study logs: none at {source} (give --study-logs PATH); skipped")
+        return
+    importer = IMPORTERS.get("iact-corl2017")()
+    typer.echo(f"real study logs: {importer.citation}")
+    only = [f"corl2017-p*-{t}-*" for t in CORL_TASKS] + ["corl2017-optimal-*"]
+    with progress_bar("importing CoRL 2017 logs", enabled=not quiet) as callback:
+        result = import_study(importer, source, out, only=only, name="corl2017", progress=callback)
+    typer.echo(corl_table(out))
+    typer.echo(f"imported {len(result.session_ids)} sessions from {source} to {out}")

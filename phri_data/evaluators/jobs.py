@@ -8,6 +8,10 @@ spawned process pool; a job reads its own steps table (replay) or re-simulates i
 Replay seeding: the learner's generator is the one the recorder gave the online learner,
 child 3 of ``numpy.random.SeedSequence([seed, index])`` (`phri_data.recorders.setup`), so a
 stochastic learner replayed on its own session sees the same random numbers it saw online.
+
+Imported study logs (sessions.parquet ``source`` other than ``"simulation"``,
+`phri_data.datasets.importers`): their steps rows are the logged ~10 Hz samples themselves,
+so replay feeds one observation per row (`phri_data.learners.observations.logged_samples`).
 """
 
 from __future__ import annotations
@@ -35,7 +39,9 @@ class EvalJob:
     steps_path: the session's steps table (replay); config_json: its stored SessionConfig
     (closed-loop; replay reads block_s from it when present); theta_star (F,) the session's
     true weights (None: the task's); seed / index: the session's seed and index;
-    learner_params: text settings for the learner (``--learner-param``, ``--combine``).
+    learner_params: text settings for the learner (``--learner-param``, ``--combine``);
+    logged: the steps are an imported study log's ~10 Hz samples (replay feeds one
+    observation per row, `logged_samples`), not 1 kHz simulation samples.
     """
 
     session_id: str
@@ -48,6 +54,7 @@ class EvalJob:
     index: int
     theta_star: tuple[float, ...] | None = None
     learner_params: tuple[tuple[str, str], ...] = ()
+    logged: bool = False
 
 
 @dataclass(frozen=True)
@@ -89,7 +96,7 @@ def _replay(job: EvalJob) -> ScoredRun:
     from phri_data.evaluators.replay import replay_learner
     from phri_data.learners.context import build_learner_context
     from phri_data.learners.factory import make_learner
-    from phri_data.learners.observations import interaction_samples
+    from phri_data.learners.observations import interaction_samples, logged_samples
     from phri_data.recorders.tables import read_steps_table
     from phri_data.robot.kinematics import ArmKinematics
     from phri_data.robot.world import PHYSICS_DT_S
@@ -111,7 +118,10 @@ def _replay(job: EvalJob) -> ScoredRun:
             f"session {job.session_id}: theta_star has {theta_star.size} weights, task "
             f"{job.task!r} has {context.theta0.size} features"
         )
-    observations = interaction_samples(steps, round(block_s / PHYSICS_DT_S))
+    if job.logged:
+        observations = logged_samples(steps)
+    else:
+        observations = interaction_samples(steps, round(block_s / PHYSICS_DT_S))
     learner = make_learner(job.learner, dict(job.learner_params))
     return replay_learner(learner, context, observations, theta_star, learner_rng(job))
 

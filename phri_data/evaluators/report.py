@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from phri_data.evaluators.reference import STUDY_CITATION, STUDY_RATIOS
+from phri_data.evaluators.study_logs import render_comparison
 
 
 @dataclass(frozen=True)
@@ -28,6 +29,11 @@ class ReportInput:
     summary: Sequence[Mapping[str, Any]]
     skipped: Mapping[str, str] = field(default_factory=dict)
     plots: Sequence[str] = ()
+    study_rows: Sequence[Mapping[str, Any]] = ()
+    """`phri_data.evaluators.study_logs.comparison_rows` (imported study logs only)."""
+    study_citations: Sequence[str] = ()
+    references: int = 0
+    """Imported reference sessions left out (optimal demonstrations, no interaction)."""
 
 
 def render_report(r: ReportInput) -> str:
@@ -55,11 +61,18 @@ def render_report(r: ReportInput) -> str:
             "Replay scores only what the learner learned and planned from the logged samples; "
             "effort, interaction time, corrections, costs and executed regret are null.",
         ]
+    if r.references:
+        lines += [
+            "",
+            f"Reference sessions (optimal demonstrations without interaction) left out: "
+            f"{r.references}.",
+        ]
     lines += _skipped(r.skipped)
     lines += _not_applicable(r.metric_rows)
     for task in tasks:
         lines += _task_section(r, task)
     lines += _study_comparison(r)
+    lines += render_comparison(r.study_rows, r.study_citations)
     if r.plots:
         lines += ["", "## Plots", ""]
         lines += [f"![{p}]({p})" for p in r.plots]

@@ -1,10 +1,19 @@
-"""Interaction samples: how 1 kHz streams become the 10 Hz `Observation`s learners consume.
+"""Interaction samples: how logged streams become the 10 Hz `Observation`s learners consume.
 
-One definition for the online session loop and for offline replay, so that a learner replayed
-on a recorded session sees exactly what it saw online. An interaction sample covers
-``block_steps`` physics samples (100 = 100 ms): τ̄_H is their mean sensed human torque, and
-the sample counts as interaction when any |τ̄_H,j| exceeds the study threshold
-(`INTERACTION_THRESHOLD_NM`); the joint state is the one at the end of the block.
+Simulated sessions (1 kHz). One definition for the online session loop and for offline replay,
+so that a learner replayed on a recorded session sees exactly what it saw online. An
+interaction sample covers ``block_steps`` physics samples (100 = 100 ms): τ̄_H is their mean
+sensed human torque, and the sample counts as interaction when any |τ̄_H,j| exceeds the study
+threshold (`INTERACTION_THRESHOLD_NM`); the joint state is the one at the end of the block
+(`interaction_sample`, `interaction_samples`).
+
+Imported study logs (~10 Hz, `phri_data.datasets.importers`). Their steps rows *are* the logged
+samples: tracked joint angles and the study's interaction samples, whose torques the study
+already thresholded (it logged only samples in which it detected an interaction, with the
+torques below its threshold zeroed). `logged_samples` makes one Observation per row, at the
+row's own time, interacting exactly when the row's human torque is nonzero — the study's own
+decision, not re-thresholded here (its wrist threshold, 1 N·m on joints 4–7, is lower than
+`INTERACTION_THRESHOLD_NM` on joints 4–6).
 """
 
 from __future__ import annotations
@@ -66,3 +75,26 @@ def interaction_samples(steps: StepBlock, block_steps: int = 100) -> list[Observ
             )
         )
     return out
+
+
+def logged_samples(steps: StepBlock) -> list[Observation]:
+    """One Observation per row of an imported study session's steps (n rows, irregular ~10 Hz
+    times): t_s = the row time, the row's state and torque, interacting = any τ_H,j ≠ 0 (see
+    the module docstring). Rows must be in strictly increasing time order."""
+    t = np.asarray(steps.t_ns, dtype=np.int64)
+    if t.size > 1 and not (np.diff(t) > 0).all():
+        raise LearnerError("logged samples must be in strictly increasing time order")
+    tau = np.asarray(steps.tau_human_Nm, dtype=np.float64)
+    active = np.any(tau != 0.0, axis=1)
+    return [
+        Observation(
+            t_s=float(t[i]) / 1e9,
+            q_rad=np.asarray(steps.q_rad[i], dtype=np.float64),
+            qd_rad_s=np.asarray(steps.qd_rad_s[i], dtype=np.float64),
+            tau_human_Nm=tau[i].copy(),
+            interacting=bool(active[i]),
+            ee_pos_world_m=np.asarray(steps.ee_pos_world_m[i], dtype=np.float64),
+            wrench_ee_N=np.asarray(steps.wrench_ee_N[i], dtype=np.float64),
+        )
+        for i in range(len(t))
+    ]

@@ -1,7 +1,8 @@
 """Tasks: features Φ with analytic gradients, geometry, start/goal, θ*, θ0 (DESIGN §4).
 
 ``TASKS.get("cup")`` returns a `Task` instance. Registered here, explicitly:
-study tasks (``kind = "objective"``) ``human`` (0), ``cup`` (1), ``table`` (2), ``laptop`` (3);
+CoRL 2017 study tasks (``kind = "objective"``) ``human`` (0), ``cup`` (1), ``table`` (2),
+``laptop`` (3) and the HRI 2018 task ``cup-table`` (two task features);
 collaborative RL tasks ``transport`` and ``reach``.
 """
 

@@ -1,8 +1,9 @@
-"""The four CoRL 2017 study tasks (`kind = "objective"`), exactly as the study code defines them.
+"""The four CoRL 2017 study tasks and the two-feature HRI 2018 task (`kind = "objective"`).
 
-Each task has two features, ``("efficiency", <task feature>)`` (see `phri_data.tasks.features`),
-cost form (the planner minimises θᵀΦ). θ = [1, w]: the efficiency weight is fixed at 1 (gain 0,
-clip [1, 1]); the task weight starts at θ0 = 0 and is clipped to [0, θ*_task].
+Each CoRL task has two features, ``("efficiency", <task feature>)`` (see
+`phri_data.tasks.features`), cost form (the planner minimises θᵀΦ). θ = [1, w]: the efficiency
+weight is fixed at 1 (gain 0, clip [1, 1]); the task weight starts at θ0 = 0 and is clipped to
+[0, θ*_task].
 
 | task     | id | feature | start → goal               | θ*       | gain α |
 |----------|----|---------|----------------------------|----------|--------|
@@ -14,6 +15,26 @@ clip [1, 1]); the task weight starts at θ0 = 0 and is clipped to [0, θ*_task].
 The study gives θ* and α for cup, table and laptop (DESIGN §4); the familiarisation task
 ``human`` has the same keep-out form as ``laptop`` (disc of 0.4 m around (0, 0.2)), so it takes
 the laptop's θ* = 10 and α = 100 (a choice of this package, not a study number).
+
+HRI 2018 (Bajcsy et al., "Learning from Physical Human Corrections, One Feature at a Time"):
+its task 1 (distance to the table only) is the CoRL `table` task (same start and goal, read off
+its logs); its task 2 corrects the cup orientation *and* the table distance at once, registered
+as ``cup-table`` (`study` = ``"hri2018"``, `study_task_id` = 2 in that study's numbering):
+
+| task      | id | features               | start → goal                   | θ*        | α         |
+|-----------|----|------------------------|--------------------------------|-----------|-----------|
+|`cup-table`| 2  | efficiency, cup, table | pick_basic_EEtilt → place_pose | [1, 1, 1] | [0, 2, 2] |
+
+Sources of the ``cup-table`` numbers: start and goal are the first and last waypoints of the
+study's original (t = 0) task-2 plans, identical in all 48 of its ``replanned/*.json`` logs:
+the start is pick_basic with the wrist turned to 200° (the study code's ``pick_basic_EEtilt``,
+so that the cup starts tilted); the study planned task 2 to an EE *pose* goal, and its plan
+ends at ``place_pose`` (within ~10° of place_lower; later replans end elsewhere near it);
+gains and maximum weights are the study code's
+``UPDATE_GAINS`` / ``MAX_WEIGHTS`` for 'table' and 'coffee' (2 and 1.0); θ* = the maximum weight
+on both features, the same convention as the CoRL tasks (θ* = MAX_WEIGHTS), since the person
+wants both corrections — inferred, the HRI 2018 code does not store a θ*. The study clipped
+these weights to [-1, 1]; the package's learners clip to [0, θ_max] as for every study task.
 
 Start/goal configurations are the study's, in degrees and its logged joint convention
 (`STUDY_CONFIGS_DEG`), converted to URDF radians by adding `STUDY_JOINT_OFFSET_RAD`.
@@ -47,6 +68,8 @@ STUDY_CONFIGS_DEG: Final = {
     "pick_basic": (104.2, 151.6, 183.8, 101.8, 224.2, 216.9, 310.8),
     "place_lower": (210.8, 101.6, 192.0, 114.7, 222.2, 246.1, 322.0),
     "place_higher": (210.5, 118.5, 192.5, 105.4, 229.15, 245.47, 316.4),
+    "pick_basic_EEtilt": (104.2, 151.6, 183.8, 101.8, 224.2, 216.9, 200.0),
+    "place_pose": (204.79, 100.09, 181.67, 114.2, 232.47, 235.77, 311.67),
 }
 """Study start/goal configurations (degrees, study-logged joint convention)."""
 
@@ -88,6 +111,8 @@ class StudyTask:
     laptop_center_world_m: tuple[float, float, float] = feat.LAPTOP_CENTER_WORLD_M
     human_center_world_m: tuple[float, float, float] = feat.HUMAN_CENTER_WORLD_M
     keepout_radius_m: float = feat.KEEPOUT_RADIUS_M
+    study: str = "corl2017"
+    """Which study defines the task (and numbers `study_task_id`): "corl2017" or "hri2018"."""
     kind: Literal["objective"] = field(default="objective", init=False)
 
     def __post_init__(self) -> None:
@@ -190,4 +215,17 @@ HUMAN: Final = _study_task("human", 0, "human", "pick_shelf", "place_higher", 10
 CUP: Final = _study_task("cup", 1, "cup", "pick_shelf", "place_lower", 1.0, 2.0)
 TABLE: Final = _study_task("table", 2, "table", "pick_basic", "place_lower", 1.0, 2.0)
 LAPTOP: Final = _study_task("laptop", 3, "laptop", "pick_basic", "place_higher", 10.0, 100.0)
-STUDY_TASKS: Final = (HUMAN, CUP, TABLE, LAPTOP)
+CUP_TABLE: Final = StudyTask(
+    name="cup-table",
+    study_task_id=2,
+    feature_names=("efficiency", "cup", "table"),
+    theta0=(1.0, 0.0, 0.0),
+    theta_star=(1.0, 1.0, 1.0),
+    update_gain=(0.0, 2.0, 2.0),
+    theta_min=(1.0, 0.0, 0.0),
+    theta_max=(1.0, 1.0, 1.0),
+    start_q_rad=study_config_rad("pick_basic_EEtilt"),
+    goal_q_rad=study_config_rad("place_pose"),
+    study="hri2018",
+)
+STUDY_TASKS: Final = (HUMAN, CUP, TABLE, LAPTOP, CUP_TABLE)

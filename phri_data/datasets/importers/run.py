@@ -1,0 +1,148 @@
+"""`import_study`: a study log folder -> a phri-data dataset (`phri import`).
+
+Steps, in this order:
+
+1. find the sessions from the file names (`StudyImporter.find_sessions`), keep those matching
+   ``only`` (glob patterns on session ids);
+2. read and check every kept session (`StudyImporter.read_session`). A bad file (missing,
+   truncated, a non-numeric cell, a file name that does not parse) stops the import *before
+   anything is written*, with a `StudyLogError` naming the file and line; with
+   ``skip_invalid`` the session is reported and left out (an unparseable file name cannot be
+   attributed to a session: it is reported and its file left out);
+3. prepare the output folder (`phri_data.recorders.record.prepare_output_dir`: new or empty,
+   or with ``overwrite`` a previous dataset) and write an empty manifest, so that an
+   interrupted import leaves a dataset that lists no session and can be overwritten;
+4. per session, in session-id order: build its records and metrics
+   (`phri_data.datasets.importers.session`), write ``sessions/<id>.mcap`` (temporary name,
+   renamed when complete) and ``tables/steps/<id>.parquet`` (atomic);
+5. write ``tables/{sessions,corrections,plans}.parquet`` and ``dataset.json`` (atomic).
+
+Determinism: no wall clock and no absolute path is written (the manifest's generator names the
+importer, the folder's name and the options; the metadata names files relative to the study
+folder, with their sha256), so the same folder gives byte-identical datasets wherever it lies.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from phri_data.datasets.importers import IMPORTERS, StudyImporter
+from phri_data.datasets.importers.base import StudySession
+from phri_data.datasets.importers.csvlog import StudyLogError
+from phri_data.datasets.importers.session import (
+    TaskModel,
+    build_session,
+    check_session,
+    session_rows,
+    write_session,
+)
+from phri_data.datasets.manifest import sha256_file, write_manifest
+from phri_data.errors import ConfigError
+from phri_data.recorders.dataset_tables import write_dataset_tables
+from phri_data.recorders.record import prepare_output_dir
+from phri_data.robot.kinematics import ArmKinematics
+
+ProgressCallback = Callable[[int, int], None]
+
+
+@dataclass
+class ImportResult:
+    """What an import wrote: session ids and sessions.parquet rows (in order), sessions left
+    out as invalid ({session id or file: reason}) and files ignored (not part of the format)."""
+
+    out_dir: Path
+    importer: str
+    session_ids: list[str] = field(default_factory=list)
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    skipped: dict[str, str] = field(default_factory=dict)
+    ignored: list[str] = field(default_factory=list)
+
+
+def import_study(
+    importer: str | StudyImporter,
+    folder: str | Path,
+    out_dir: str | Path,
+    *,
+    skip_invalid: bool = False,
+    overwrite: bool = False,
+    only: Sequence[str] = (),
+    name: str | None = None,
+    progress: ProgressCallback | None = None,
+) -> ImportResult:
+    """Import the study folder `folder` into the dataset `out_dir` (see the module docstring).
+
+    progress(done, total) is called with the number of sessions written.
+    """
+    imp = IMPORTERS.get(importer)() if isinstance(importer, str) else importer
+    src, out = Path(folder), Path(out_dir)
+    found = imp.find_sessions(src)
+    entries = [e for e in found.sessions if _matches(e.session_id, only)]
+    if only and not entries:
+        raise ConfigError(
+            f"--only {','.join(only)}: matches none of the {len(found.sessions)} sessions in {src}"
+        )
+    result = ImportResult(out_dir=out, importer=imp.name, ignored=list(found.ignored))
+    for problem in found.problems:
+        if not skip_invalid:
+            raise StudyLogError(problem)
+        result.skipped[problem.split(": ", 1)[0]] = problem
+    sessions: list[StudySession] = []
+    for entry in entries:
+        try:
+            session = imp.read_session(src, entry)
+            check_session(session)
+        except StudyLogError as err:
+            if not skip_invalid:
+                raise
+            result.skipped[entry.session_id] = str(err)
+            continue
+        sessions.append(session)
+    if not sessions:
+        raise StudyLogError(f"{src}: no valid session to import")
+    prepare_output_dir(out, overwrite)
+    generator = {
+        "import": {
+            "importer": imp.name,
+            "study": imp.study,
+            "folder": src.resolve().name,
+            "only": list(only),
+            "skip_invalid": skip_invalid,
+            "skipped": dict(sorted(result.skipped.items())),
+            "ignored": result.ignored,
+        }
+    }
+    dataset_name = name or out.name
+    write_manifest(out, name=dataset_name, generator=generator, sessions=[], files={})
+    kin = ArmKinematics()
+    models: dict[str, TaskModel] = {}
+    files: dict[str, str] = {}
+    corrections: list[dict[str, Any]] = []
+    plans: list[dict[str, Any]] = []
+    if progress:
+        progress(0, len(sessions))
+    for i, session in enumerate(sessions):
+        if session.task not in models:
+            models[session.task] = TaskModel.build(session.task, kin)
+        built = build_session(session, imp, models[session.task], i, src)
+        files.update(write_session(built, out, kin))
+        rows_c, rows_p = session_rows(built)
+        corrections += rows_c
+        plans += rows_p
+        result.rows.append(built.summary)
+        result.session_ids.append(built.session_id)
+        if progress:
+            progress(i + 1, len(sessions))
+    for rel in write_dataset_tables(out, result.rows, corrections, plans):
+        files[rel] = sha256_file(out / rel)
+    write_manifest(
+        out, name=dataset_name, generator=generator, sessions=result.session_ids, files=files
+    )
+    return result
+
+
+def _matches(session_id: str, patterns: Sequence[str]) -> bool:
+    return not patterns or any(fnmatch.fnmatchcase(session_id, p) for p in patterns)
