@@ -12,7 +12,15 @@ from collections.abc import Sequence
 
 import typer
 
-from phri_data.cli import demo_cmd, evaluate_cmd, list_cmd, record_cmd, view_cmd
+from phri_data.cli import (
+    dataset_cmd,
+    demo_cmd,
+    evaluate_cmd,
+    import_cmd,
+    list_cmd,
+    record_cmd,
+    view_cmd,
+)
 from phri_data.errors import PhriDataError
 
 app = typer.Typer(
@@ -27,6 +35,8 @@ app.command("list", help=list_cmd.HELP)(list_cmd.list_plugins)
 app.command("demo", help=demo_cmd.HELP)(demo_cmd.demo)
 app.command("evaluate", help=evaluate_cmd.HELP)(evaluate_cmd.evaluate)
 app.command("view", help=view_cmd.HELP)(view_cmd.view)
+app.command("import", help=import_cmd.HELP)(import_cmd.import_logs)
+app.add_typer(dataset_cmd.app, name="dataset", help=dataset_cmd.HELP)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

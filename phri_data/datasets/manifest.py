@@ -93,14 +93,31 @@ def check_relative_path(rel: str, where: str = MANIFEST_NAME) -> str:
     return rel
 
 
+def dataset_path(dataset_dir: str | os.PathLike[str], rel: str, where: str = MANIFEST_NAME) -> Path:
+    """``dataset_dir / rel`` for a manifest path, refusing one that leaves the dataset: not
+    normalised or absolute (`check_relative_path`), or resolving outside it through a symlink."""
+    check_relative_path(rel, where)
+    root = Path(dataset_dir)
+    path = root / rel
+    try:
+        inside = path.resolve().is_relative_to(root.resolve())
+    except (OSError, RuntimeError) as err:  # e.g. a symlink loop
+        raise DatasetError(f"{where}: file path {rel!r} cannot be resolved: {err}") from err
+    if not inside:
+        raise DatasetError(f"{where}: file path {rel!r} resolves outside the dataset (symlink)")
+    return path
+
+
 def scan_files(dataset_dir: str | os.PathLike[str]) -> list[str]:
     """Relative POSIX paths of every regular file under the dataset, sorted; skips the
-    manifest itself and leftover temporary files of interrupted atomic writes."""
+    manifest itself, leftover temporary files of interrupted atomic writes and hidden folders
+    (names starting with ".", e.g. ``.repair-backup/``)."""
     root = Path(dataset_dir)
     out = []
     for p in sorted(root.rglob("*")):
         rel = p.relative_to(root).as_posix()
-        if p.is_file() and rel != MANIFEST_NAME and not is_temporary(p):
+        hidden = any(part.startswith(".") for part in PurePosixPath(rel).parts[:-1])
+        if p.is_file() and rel != MANIFEST_NAME and not is_temporary(p) and not hidden:
             out.append(rel)
     return out
 
@@ -123,8 +140,7 @@ def write_manifest(
     rels = scan_files(root) if files is None else sorted(files)
     entries = {}
     for rel in rels:
-        check_relative_path(rel)
-        p = root / rel
+        p = dataset_path(root, rel)
         if not p.is_file():
             raise DatasetError(f"{p}: listed in the manifest but not a file")
         sha = known.get(rel) or sha256_file(p)
@@ -150,8 +166,8 @@ def read_manifest(dataset_dir: str | os.PathLike[str]) -> Manifest:
         raise DatasetError(f"{path}: not found (is {dataset_dir} a phri-data dataset?)")
     try:
         obj = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as err:
-        raise DatasetError(f"{path}: unreadable: {err}") from err
+    except (OSError, UnicodeDecodeError, RecursionError) as err:
+        raise DatasetError(f"{path}: unreadable: {type(err).__name__}: {err}") from err
     except json.JSONDecodeError as err:
         raise DatasetError(f"{path}: invalid JSON at line {err.lineno}: {err.msg}") from err
     if not isinstance(obj, dict):
@@ -203,7 +219,7 @@ def verify_files(dataset_dir: str | os.PathLike[str], manifest: Manifest) -> lis
     """Problems (one line each) of the listed files: missing, wrong size or checksum."""
     root, problems = Path(dataset_dir), []
     for rel, entry in sorted(manifest.files.items()):
-        p = root / rel
+        p = dataset_path(root, rel)
         if not p.is_file():
             problems.append(f"{rel}: missing")
         elif (size := p.stat().st_size) != entry.bytes:

@@ -1,0 +1,136 @@
+"""Read a possibly damaged ``dataset.json`` entry by entry (for `verify` and `repair`).
+
+`read_manifest` (the readers' path) refuses a manifest at its first bad field. `lenient_manifest`
+instead reports every bad field and keeps what is valid, so that verify can list all problems
+and repair can rebuild around them. A manifest of another major ``format_version`` is *fatal*:
+its layout cannot be interpreted, so nothing else is reported or touched.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Final
+
+from phri_data.datasets.manifest import (
+    MANIFEST_NAME,
+    FileEntry,
+    Manifest,
+    check_format_version,
+    check_relative_path,
+)
+from phri_data.errors import DatasetError
+from phri_data.recorders.tables import check_session_id
+from phri_data.schema.records import FORMAT_VERSION
+
+_SHA256: Final = re.compile(r"^[0-9a-f]{64}$")
+_KNOWN: Final = frozenset(
+    {"format_version", "name", "created_by", "generator", "sessions", "files"}
+)
+
+
+@dataclass
+class ManifestCheck:
+    """What `lenient_manifest` read: the valid part (None if there is none) and the problems."""
+
+    manifest: Manifest | None
+    problems: list[str] = field(default_factory=list)
+    fatal: bool = False
+    """The format version is of another major: nothing else can be interpreted."""
+    exists: bool = True
+
+
+def lenient_manifest(dataset_dir: str | os.PathLike[str]) -> ManifestCheck:
+    """Parse ``dataset.json`` keeping every valid entry (see module docstring)."""
+    path = Path(dataset_dir) / MANIFEST_NAME
+    if not path.is_file():
+        return ManifestCheck(None, ["missing"], exists=False)
+    try:
+        obj = json.loads(path.read_bytes())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as err:
+        return ManifestCheck(None, [f"unreadable or not JSON: {type(err).__name__}: {err}"])
+    if not isinstance(obj, dict):
+        return ManifestCheck(None, [f"top level is a {type(obj).__name__}, not an object"])
+    problems: list[str] = []
+    version = obj.get("format_version")
+    if not isinstance(version, str):
+        problems.append(f"format_version {version!r} is missing or not a string")
+        version = FORMAT_VERSION
+    else:
+        try:
+            check_format_version(version, "format_version")
+        except DatasetError as err:
+            message = str(err).removeprefix("format_version: ")
+            if "major version" in message:
+                return ManifestCheck(None, [message], fatal=True)
+            problems.append(message)
+            version = FORMAT_VERSION
+    files = _files(obj.get("files"), problems)
+    sessions = _sessions(obj.get("sessions"), problems)
+    name = _typed(obj, "name", str, "", problems)
+    created_by = _typed(obj, "created_by", str, "", problems)
+    generator = _typed(obj, "generator", dict, {}, problems)
+    manifest = Manifest(
+        name=name,
+        generator=generator,
+        sessions=tuple(sessions),
+        files=files,
+        format_version=version,
+        created_by=created_by,
+        extra={k: v for k, v in obj.items() if k not in _KNOWN},
+    )
+    return ManifestCheck(manifest, problems)
+
+
+def _files(value: Any, problems: list[str]) -> dict[str, FileEntry]:
+    if not isinstance(value, dict):
+        problems.append(f"field 'files' must be an object, got {value!r:.60}")
+        return {}
+    out = {}
+    for rel, entry in value.items():
+        try:
+            check_relative_path(rel, "files")
+        except DatasetError as err:
+            problems.append(f"{str(err).removeprefix('files: ')} (entry ignored)")
+            continue
+        sha = entry.get("sha256") if isinstance(entry, dict) else None
+        size = entry.get("bytes") if isinstance(entry, dict) else None
+        if not isinstance(sha, str) or not _SHA256.match(sha):
+            problems.append(f"files[{rel!r}].sha256 = {sha!r:.70} is not 64 hex digits")
+            continue
+        if not isinstance(size, int) or isinstance(size, bool) or size < 0:
+            problems.append(f"files[{rel!r}].bytes = {size!r:.40} is not a size")
+            continue
+        out[rel] = FileEntry(sha256=sha, bytes=size)
+    return out
+
+
+def _sessions(value: Any, problems: list[str]) -> list[str]:
+    if not isinstance(value, list):
+        problems.append(f"field 'sessions' must be a list, got {value!r:.60}")
+        return []
+    out: list[str] = []
+    for sid in value:
+        try:
+            if not isinstance(sid, str):
+                raise DatasetError(f"session id {sid!r:.60} is not a string")
+            check_session_id(sid)
+        except DatasetError as err:
+            problems.append(f"sessions: {err}")
+            continue
+        if sid in out:
+            problems.append(f"sessions: duplicate session id {sid!r}")
+            continue
+        out.append(sid)
+    return out
+
+
+def _typed(obj: dict[str, Any], key: str, kind: type, default: Any, problems: list[str]) -> Any:
+    value = obj.get(key, default)
+    if not isinstance(value, kind):
+        problems.append(f"field {key!r} must be a {kind.__name__}, got {value!r:.60}")
+        return default
+    return value

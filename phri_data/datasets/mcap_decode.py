@@ -1,0 +1,330 @@
+"""Decode a session MCAP back into the record types (the inverse of the session writer).
+
+`decode_session` reads a complete session file (DESIGN.md §9 topics) and returns its
+`StepBlock` (1 kHz streams), `PlanRecord`s, `ThetaRecord`s, `EventRecord`s, the ``session``
+Metadata and the ``config.json`` attachment, from which `phri dataset repair` regenerates the
+Parquet tables. The four 1 kHz streams are decoded with the writer's own fixed layouts
+(`phri_data.schema.cdr`): every payload must match the layout's template byte for byte outside
+the number slots, so the decoded float64 values are exactly the ones written. Low-rate messages
+(Path, JointTrajectory, Float64MultiArray, String) go through `CdrReader`, a bounds-checked
+little-endian CDR reader. Any mismatch raises `DatasetError` naming the file, topic and message.
+
+Time: ``t_ns`` is int64 ns of session time (Time stamps: sec * 1e9 + nanosec). A plan's θ is the
+last /learner/theta message at or before the plan's time (the recorder publishes θ right after
+the plan it was planned with, at the same time).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import struct
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mcap.records import Attachment, Channel, Message, Metadata
+
+from phri_data.datasets.mcap_recovery import scan_mcap
+from phri_data.errors import DatasetError
+from phri_data.schema import cdr
+from phri_data.schema.records import (
+    EVENT_KINDS,
+    EventRecord,
+    PlanRecord,
+    StepBlock,
+    ThetaRecord,
+)
+from phri_data.schema.topics import PLAN_TOPICS
+
+NS_PER_S = 1_000_000_000
+
+
+class CdrReader:
+    """Little-endian plain CDR reader over one payload (after its 4-byte encapsulation header);
+    alignment counts from the byte after the header. Overruns raise DatasetError."""
+
+    def __init__(self, data: bytes, where: str) -> None:
+        if len(data) < 4 or data[:2] != b"\x00\x01":
+            raise DatasetError(f"{where}: not a little-endian CDR payload")
+        self.data, self.pos, self.where = data, 4, where
+
+    def _take(self, size: int, align: int) -> int:
+        self.pos += -(self.pos - 4) % align
+        start, self.pos = self.pos, self.pos + size
+        if size < 0 or self.pos > len(self.data):
+            raise DatasetError(f"{self.where}: payload ends early (byte {start} + {size})")
+        return start
+
+    def u32(self) -> int:
+        return int(struct.unpack_from("<I", self.data, self._take(4, 4))[0])
+
+    def time_ns(self) -> int:
+        """builtin_interfaces/Time or Duration (int32 sec, uint32 nanosec) as int ns."""
+        sec, nsec = struct.unpack_from("<iI", self.data, self._take(8, 4))
+        return int(sec) * NS_PER_S + int(nsec)
+
+    def string(self) -> str:
+        n = self.u32()
+        raw = self.data[self._take(n, 1) : self.pos]
+        if n == 0 or raw[-1:] != b"\0":
+            raise DatasetError(f"{self.where}: string is not NUL-terminated")
+        try:
+            return raw[:-1].decode("utf-8")
+        except UnicodeDecodeError as err:
+            raise DatasetError(f"{self.where}: string is not UTF-8") from err
+
+    def f64s(self, n: int) -> np.ndarray:
+        if n == 0:
+            return np.zeros(0)
+        start = self._take(8 * n, 8)
+        return np.frombuffer(self.data, "<f8", count=n, offset=start).astype(np.float64)
+
+    def f64_seq(self) -> np.ndarray:
+        return self.f64s(self.count(8))
+
+    def count(self, item_bytes: int) -> int:
+        n = self.u32()
+        if n * item_bytes > len(self.data) - self.pos:
+            raise DatasetError(f"{self.where}: sequence of {n} elements overruns the payload")
+        return n
+
+
+@dataclass(frozen=True)
+class DecodedSession:
+    """One session MCAP as records; ``complete``: it ends with a ``session_end`` event."""
+
+    path: Path
+    metadata: dict[str, str]
+    config: dict[str, Any]
+    steps: StepBlock
+    plans: tuple[PlanRecord, ...]
+    thetas: tuple[ThetaRecord, ...]
+    events: tuple[EventRecord, ...]
+
+    @property
+    def session_id(self) -> str:
+        return self.metadata.get("session_id", "")
+
+    @property
+    def complete(self) -> bool:
+        return any(e.kind == "session_end" for e in self.events)
+
+
+def decode_session(path: str | os.PathLike[str]) -> DecodedSession:
+    """Decode the session MCAP at ``path`` (must be intact: no truncation, no bad chunk)."""
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except OSError as err:
+        raise DatasetError(f"{p}: cannot read: {err}") from err
+    scan = scan_mcap(data, str(p))
+    if scan.problems or not scan.reached_end:
+        problem = scan.problems[0] if scan.problems else "no DataEnd record"
+        raise DatasetError(f"{p}: cannot decode a damaged MCAP ({problem})")
+    topics = {cid: ch.topic for cid, ch in scan.channels.items() if isinstance(ch, Channel)}
+    by_topic: dict[str, list[Message]] = {}
+    metadata: dict[str, str] = {}
+    config: dict[str, Any] | None = None
+    for item in scan.items:
+        if isinstance(item, Message):
+            by_topic.setdefault(topics.get(item.channel_id, ""), []).append(item)
+        elif isinstance(item, Metadata) and item.name == "session":
+            metadata = dict(item.metadata)
+        elif isinstance(item, Attachment) and item.name == "config.json":
+            config = _json_object(item.data, f"{p}: attachment config.json")
+    if not metadata:
+        raise DatasetError(f"{p}: no 'session' Metadata record")
+    if config is None:
+        raise DatasetError(f"{p}: no config.json attachment")
+    thetas = tuple(_theta(m, f"{p}: /learner/theta") for m in by_topic.get("/learner/theta", []))
+    return DecodedSession(
+        path=p,
+        metadata=metadata,
+        config=config,
+        steps=_steps(by_topic, str(p)),
+        plans=_plans(by_topic, thetas, str(p)),
+        thetas=thetas,
+        events=tuple(_event(m, f"{p}: /events") for m in by_topic.get("/events", [])),
+    )
+
+
+# --------------------------------------------------------------------------- 1 kHz streams
+
+
+def _steps(by_topic: dict[str, list[Message]], where: str) -> StepBlock:
+    joints = by_topic.get("/joint_states", [])
+    if not joints:
+        raise DatasetError(f"{where}: no /joint_states messages")
+    head = CdrReader(joints[0].data, f"{where}: /joint_states")
+    head.time_ns()
+    frame = head.string()
+    names = [head.string() for _ in range(head.count(5))]
+    pose_frame = _frame(by_topic, "/ee_pose", where)
+    wrench_frame = _frame(by_topic, "/human/wrench", where)
+    streams = {
+        "/joint_states": cdr.joint_state_layout(names, frame_id=frame),
+        "/ee_pose": cdr.pose_stamped_layout(pose_frame),
+        "/human/wrench": cdr.wrench_stamped_layout(wrench_frame),
+        "/human/joint_torque": cdr.joint_state_layout(names, fields=("effort",), frame_id=frame),
+    }
+    values = {
+        topic: decode_fixed(layout, [m.data for m in by_topic.get(topic, [])], f"{where}: {topic}")
+        for topic, layout in streams.items()
+    }
+    t_ns = values["/joint_states"]["stamp"]
+    for topic, v in values.items():
+        if v["stamp"].shape != t_ns.shape or not np.array_equal(v["stamp"], t_ns):
+            raise DatasetError(f"{where}: {topic} stamps differ from /joint_states")
+    js, pose = values["/joint_states"], values["/ee_pose"]
+    try:
+        return StepBlock(
+            t_ns=t_ns,
+            q_rad=js["position"],
+            qd_rad_s=js["velocity"],
+            tau_cmd_Nm=js["effort"],
+            ee_pos_world_m=pose["position"],
+            ee_quat_world_xyzw=pose["orientation"],
+            wrench_ee_N=values["/human/wrench"]["wrench"],
+            tau_human_Nm=values["/human/joint_torque"]["effort"],
+        )
+    except TypeError as err:
+        raise DatasetError(f"{where}: 1 kHz streams do not form a StepBlock: {err}") from err
+
+
+def _frame(by_topic: dict[str, list[Message]], topic: str, where: str) -> str:
+    messages = by_topic.get(topic, [])
+    if not messages:
+        raise DatasetError(f"{where}: no {topic} messages")
+    reader = CdrReader(messages[0].data, f"{where}: {topic}")
+    reader.time_ns()
+    return reader.string()
+
+
+def decode_fixed(
+    layout: cdr.FixedLayout, payloads: Sequence[bytes], where: str
+) -> dict[str, np.ndarray]:
+    """Slot values of N payloads of one fixed layout: "stamp" (N,) int64 ns, f64 slots (N, count)
+    or (N, len(offsets), count) when grouped. Every byte outside the slots must equal the
+    template (same names, frames and sizes); DatasetError naming the first bad message."""
+    n, size = len(payloads), layout.size
+    bad = next((i for i, d in enumerate(payloads) if len(d) != size), None)
+    if bad is not None:
+        raise DatasetError(
+            f"{where}: message {bad} has {len(payloads[bad])} bytes, the layout {size}"
+        )
+    rows = np.frombuffer(b"".join(payloads), np.uint8).reshape(n, size)
+    fixed = np.ones(size, dtype=bool)
+    out: dict[str, np.ndarray] = {}
+    for name, slot in layout.slots.items():
+        width = 8 if slot.kind == "stamp" else 8 * slot.count
+        for off in slot.offsets:
+            fixed[off : off + width] = False
+        if slot.kind == "stamp":
+            off = slot.offsets[0]
+            sec = rows[:, off : off + 4].copy().view("<i4")[:, 0].astype(np.int64)
+            nsec = rows[:, off + 4 : off + 8].copy().view("<u4")[:, 0].astype(np.int64)
+            out[name] = sec * NS_PER_S + nsec
+            for other in slot.offsets[1:]:
+                if not np.array_equal(rows[:, other : other + 8], rows[:, off : off + 8]):
+                    raise DatasetError(f"{where}: stamps within a message differ")
+            continue
+        parts = [rows[:, o : o + width].copy().view("<f8") for o in slot.offsets]
+        out[name] = np.stack(parts, axis=1) if slot.grouped else parts[0]
+    template = np.frombuffer(layout.template, np.uint8)
+    mismatch = np.flatnonzero(~(rows[:, fixed] == template[fixed]).all(axis=1))
+    if mismatch.size:
+        raise DatasetError(f"{where}: message {int(mismatch[0])} does not match the layout")
+    return out
+
+
+# --------------------------------------------------------------------------- low-rate topics
+
+
+def _plans(
+    by_topic: dict[str, list[Message]], thetas: Sequence[ThetaRecord], where: str
+) -> tuple[PlanRecord, ...]:
+    found: list[tuple[int, int, PlanRecord]] = []
+    theta_t = np.array([th.t_ns for th in thetas], dtype=np.int64)
+    for kind, (path_topic, traj_topic) in PLAN_TOPICS.items():
+        paths, trajs = by_topic.get(path_topic, []), by_topic.get(traj_topic, [])
+        if len(paths) != len(trajs):
+            raise DatasetError(f"{where}: {len(paths)} {path_topic} but {len(trajs)} {traj_topic}")
+        for path_msg, traj_msg in zip(paths, trajs, strict=True):
+            t = int(path_msg.log_time)
+            stamps, xyz = _path(path_msg.data, f"{where}: {path_topic}")
+            offsets, waypoints = _trajectory(traj_msg.data, f"{where}: {traj_topic}")
+            if traj_msg.log_time != t or not np.array_equal(offsets + t, stamps):
+                raise DatasetError(f"{where}: {traj_topic} at t_ns={t} does not match {path_topic}")
+            k = int(np.searchsorted(theta_t, t, side="right")) - 1
+            theta = thetas[k].theta if k >= 0 else np.zeros(0)
+            rec = PlanRecord(t, kind, waypoints, stamps, xyz, np.array(theta, dtype=np.float64))
+            found.append((int(path_msg.sequence), 0 if kind == "deformed" else 1, rec))
+    # the recorder writes, at one time, the deformation before the plan made from it
+    found.sort(key=lambda item: (item[2].t_ns, item[1]))
+    return tuple(rec for _, _, rec in found)
+
+
+def _path(data: bytes, where: str) -> tuple[np.ndarray, np.ndarray]:
+    """nav_msgs/Path -> pose stamps (W,) int64 ns, positions (W, 3) m."""
+    r = CdrReader(data, where)
+    r.time_ns()
+    r.string()
+    n = r.count(16)
+    stamps, xyz = np.zeros(n, np.int64), np.zeros((n, 3))
+    for i in range(n):
+        stamps[i] = r.time_ns()
+        r.string()
+        pose = r.f64s(7)
+        xyz[i] = pose[:3]
+    return stamps, xyz
+
+
+def _trajectory(data: bytes, where: str) -> tuple[np.ndarray, np.ndarray]:
+    """trajectory_msgs/JointTrajectory -> time_from_start (W,) int64 ns, positions (W, J) rad."""
+    r = CdrReader(data, where)
+    r.time_ns()
+    r.string()
+    names = [r.string() for _ in range(r.count(5))]
+    n = r.count(20)
+    offsets, positions = np.zeros(n, np.int64), np.zeros((n, len(names)))
+    for i in range(n):
+        pos = r.f64_seq()
+        for _ in range(3):  # velocities, accelerations, effort
+            r.f64_seq()
+        if pos.size != len(names):
+            raise DatasetError(f"{where}: point {i} has {pos.size} positions, {len(names)} joints")
+        positions[i] = pos
+        offsets[i] = r.time_ns()
+    return offsets, positions
+
+
+def _theta(msg: Message, where: str) -> ThetaRecord:
+    r = CdrReader(msg.data, where)
+    for _ in range(r.count(12)):  # dimensions: label, size, stride
+        r.string()
+        r.u32()
+        r.u32()
+    r.u32()  # data_offset
+    return ThetaRecord(int(msg.log_time), r.f64_seq())
+
+
+def _event(msg: Message, where: str) -> EventRecord:
+    r = CdrReader(msg.data, where)
+    obj = _json_object(r.string().encode(), f"{where} at t_ns={msg.log_time}")
+    kind, t_ns = obj.pop("kind", None), obj.pop("t_ns", None)
+    if kind not in EVENT_KINDS or not isinstance(t_ns, int) or t_ns != msg.log_time:
+        raise DatasetError(f"{where}: event {kind!r} at t_ns={t_ns!r} is malformed")
+    return EventRecord(t_ns, str(kind), obj)
+
+
+def _json_object(data: bytes, where: str) -> dict[str, Any]:
+    try:
+        obj = json.loads(data)
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise DatasetError(f"{where}: not JSON: {err}") from err
+    if not isinstance(obj, dict):
+        raise DatasetError(f"{where}: not a JSON object")
+    return obj

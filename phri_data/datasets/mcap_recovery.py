@@ -1,0 +1,322 @@
+"""Rebuild a damaged MCAP (a crashed recording, a flipped bit) into a valid, indexed file.
+
+``recover_mcap(src, dst)`` scans ``src`` record by record from the start, as a crashed writer
+left it, and writes every message it can still read into ``dst`` with the ``mcap`` library's
+`Writer` (zstd chunks of 1 MiB, chunk and message indexes, statistics, summary, footer):
+
+* Header, Schemas, Channels, Metadata and Attachments are kept (Schemas and Channels also when
+  they sit inside chunks); Schema and Channel ids are renumbered 1, 2, ... in order of first
+  appearance, consistently for every message;
+* a chunk whose data decompresses and matches its CRC-32 gives all its messages; a corrupt chunk
+  is skipped and counted (``chunks_corrupt``), and a record whose length can no longer be
+  trusted is skipped by resynchronising on the next zstd chunk (`mcap_io.next_chunk_start`);
+* the readable prefix of a chunk cut off by the end of the file is kept too (its messages are
+  counted in ``messages_unverified``: no CRC covers them);
+* messages of a channel whose Channel record was lost are dropped (``messages_dropped``);
+* the scan stops at DataEnd / the summary (a complete file), at the end of the data, or where
+  nothing further can be resynchronised.
+
+Messages keep their order, channel, sequence number, log and publish times and payload bytes.
+``dst`` also gets a Metadata record ``mcap_recovery`` describing the rebuild (source name, bytes
+read, chunks kept and lost), so a recovered file says so. ``dst`` is written atomically (temp
+name, fsync, rename) and ``src`` is only read. Independent of the phri-data dataset layout: the
+viewer uses it on any truncated MCAP.
+"""
+
+from __future__ import annotations
+
+import mmap
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from mcap.opcode import Opcode
+from mcap.records import (
+    Attachment,
+    Channel,
+    Header,
+    McapRecord,
+    Message,
+    Metadata,
+    Schema,
+)
+from mcap.writer import CompressionType, Writer
+
+from phri_data import __version__
+from phri_data.datasets.atomic import atomic_path
+from phri_data.datasets.mcap_io import (
+    MAGIC,
+    Buffer,
+    Inner,
+    Span,
+    TruncatedRecordError,
+    as_message,
+    chunk_data,
+    chunk_records,
+    inner_record,
+    message_at,
+    next_chunk_start,
+    parse_as,
+    parse_record,
+    partial_chunk_data,
+    read_chunk,
+    span_at,
+)
+from phri_data.errors import DatasetError
+
+RECOVERY_METADATA = "mcap_recovery"
+"""Name of the Metadata record that `recover_mcap` adds to the files it writes."""
+
+
+@dataclass(frozen=True)
+class RecoveryReport:
+    """What `recover_mcap` kept and lost. ``bytes_read``: end of the last record used."""
+
+    source: Path
+    destination: Path
+    messages: int
+    messages_unverified: int
+    messages_dropped: int
+    chunks_recovered: int
+    chunks_corrupt: int
+    bytes_read: int
+    bytes_total: int
+    source_complete: bool
+    """The source ended with DataEnd/summary and nothing in it was damaged."""
+    problems: tuple[str, ...] = ()
+
+
+@dataclass
+class _Scan:
+    """Everything readable from a source buffer, in file order."""
+
+    header: Header | None = None
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    items: list[McapRecord] = field(default_factory=list)
+    """Messages, Metadata and Attachments in file order."""
+    unverified: int = 0
+    chunks_ok: int = 0
+    chunks_bad: int = 0
+    bytes_read: int = 0
+    reached_end: bool = False
+    problems: list[str] = field(default_factory=list)
+
+
+def recover_mcap(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> RecoveryReport:
+    """Rebuild ``src`` into the valid MCAP ``dst`` (see module docstring).
+
+    Raises DatasetError naming ``src`` when it cannot be read, is not an MCAP (no magic) or holds
+    not even a Header; ``dst`` is then not created. ``dst`` must not be ``src``.
+    """
+    source, dest = Path(src), Path(dst)
+    if source.resolve() == dest.resolve():
+        raise DatasetError(f"{source}: recovery must write to another file")
+    try:
+        with source.open("rb") as f:
+            size = os.fstat(f.fileno()).st_size
+            if size == 0:
+                raise DatasetError(f"{source}: empty file (0 bytes), nothing to recover")
+            with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as buf:
+                scan = scan_mcap(buf, str(source))
+    except OSError as err:
+        raise DatasetError(f"{source}: cannot read: {err}") from err
+    if scan.header is None:
+        raise DatasetError(f"{source}: no readable MCAP Header, nothing to recover")
+    counts = _write(scan, source, dest, size)
+    return RecoveryReport(
+        source=source,
+        destination=dest,
+        messages=counts[0],
+        messages_unverified=scan.unverified,
+        messages_dropped=counts[1],
+        chunks_recovered=scan.chunks_ok,
+        chunks_corrupt=scan.chunks_bad,
+        bytes_read=scan.bytes_read,
+        bytes_total=size,
+        source_complete=scan.reached_end and not scan.problems,
+        problems=tuple(scan.problems),
+    )
+
+
+def scan_mcap(buf: Buffer, where: str) -> _Scan:
+    """Read every record that can be read from the MCAP in ``buf`` (raises only DatasetError)."""
+    scan = _Scan()
+    if len(buf) < len(MAGIC) or bytes(buf[: len(MAGIC)]) != MAGIC:
+        raise DatasetError(f"{where}: not an MCAP file (no magic at the start)")
+    pos = len(MAGIC)
+    while pos < len(buf):
+        if buf[pos] == Opcode.CHUNK:
+            pos = _take_chunk(buf, pos, where, scan)
+            if pos < 0:
+                break
+            continue
+        span = span_at(buf, pos)
+        if span is None:  # runs past the end: a cut-off tail, or a corrupt length field
+            resync = next_chunk_start(buf, pos)
+            if resync is None:
+                scan.problems.append(f"truncated at byte {len(buf)} inside the record at {pos}")
+                break
+            scan.problems.append(f"record at byte {pos} has a corrupt length; skipped")
+            pos = resync
+            continue
+        try:
+            done = _take(buf, span, where, scan)
+        except DatasetError as err:
+            scan.problems.append(str(err).removeprefix(f"{where}: "))
+            resync = next_chunk_start(buf, pos)
+            if resync is None:
+                break
+            pos = resync
+            continue
+        scan.bytes_read = span.end
+        if done:
+            scan.reached_end = True
+            break
+        pos = span.end
+    if not scan.reached_end and not scan.problems:
+        scan.problems.append(f"ends after byte {len(buf)} without DataEnd or summary")
+    return scan
+
+
+def _take_chunk(buf: Buffer, pos: int, where: str, scan: _Scan) -> int:
+    """Use the chunk at ``pos``; returns where the scan goes on (-1: stop)."""
+    label = f"{where}: chunk at byte {pos}"
+    try:
+        chunk, end = read_chunk(buf, pos, where)
+        found = list(_chunk_items(chunk_data(chunk, label), label, True))
+    except TruncatedRecordError:
+        if next_chunk_start(buf, pos) is None:
+            _tail(buf, pos, where, scan)
+            return -1
+        found, end = [], -1
+    except DatasetError as err:
+        found, end = [], -1
+        scan.problems.append(str(err).removeprefix(f"{where}: "))
+    if end < 0:
+        scan.chunks_bad += 1
+        resync = next_chunk_start(buf, pos)
+        return -1 if resync is None else resync
+    declared = span_at(buf, pos)
+    if declared is None or declared.end != end:
+        scan.problems.append(f"chunk at byte {pos}: corrupt record length (chunk kept)")
+    for record in found:
+        _keep(record, scan)
+    scan.chunks_ok += 1
+    scan.bytes_read = end
+    return end
+
+
+def _take(buf: Buffer, span: Span, where: str, scan: _Scan) -> bool:
+    """Use one top-level record; True when the data section has ended."""
+    op = span.opcode
+    if op in (Opcode.DATA_END, Opcode.FOOTER):
+        return True
+    if op == Opcode.HEADER:
+        scan.header = parse_as(buf, span, where, Header)
+    elif op in (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.METADATA, Opcode.ATTACHMENT):
+        record = parse_record(buf, span, where)
+        if record is not None:
+            _keep(record, scan)
+    elif op == Opcode.MESSAGE:
+        scan.items.append(as_message(message_at(buf, Inner(op, span.body, span.length), where)))
+    elif op not in _INDEX_OPCODES:
+        raise DatasetError(f"{where}: unknown record opcode {op:#x} at byte {span.offset}")
+    return False
+
+
+_INDEX_OPCODES = frozenset(
+    {
+        Opcode.MESSAGE_INDEX,
+        Opcode.CHUNK_INDEX,
+        Opcode.ATTACHMENT_INDEX,
+        Opcode.METADATA_INDEX,
+        Opcode.STATISTICS,
+        Opcode.SUMMARY_OFFSET,
+    }
+)
+
+
+def _chunk_items(data: bytes, where: str, strict: bool) -> Iterator[McapRecord]:
+    for rec in chunk_records(data, where, strict=strict):
+        if rec.opcode == Opcode.MESSAGE:
+            yield as_message(message_at(data, rec, where))
+        elif rec.opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
+            yield inner_record(data, rec, where)
+
+
+def _keep(record: McapRecord, scan: _Scan) -> None:
+    if isinstance(record, Schema):
+        scan.schemas.setdefault(record.id, record)
+    elif isinstance(record, Channel):
+        scan.channels.setdefault(record.id, record)
+    elif isinstance(record, Message | Metadata | Attachment):
+        scan.items.append(record)
+
+
+def _tail(buf: Buffer, pos: int, where: str, scan: _Scan) -> None:
+    """The record at ``pos`` runs past the end: keep the readable prefix of a cut-off chunk."""
+    scan.problems.append(f"truncated at byte {len(buf)} inside the chunk at byte {pos}")
+    data = partial_chunk_data(buf, pos)
+    try:
+        found = list(_chunk_items(data, f"{where}: cut-off chunk at byte {pos}", False))
+    except DatasetError:
+        return
+    messages = [r for r in found if isinstance(r, Message)]
+    for record in found:
+        _keep(record, scan)
+    scan.unverified += len(messages)
+    if messages:
+        scan.bytes_read = len(buf)
+
+
+def _write(scan: _Scan, source: Path, dest: Path, size: int) -> tuple[int, int]:
+    """Write the scanned records to ``dest``; returns (messages written, messages dropped)."""
+    header = scan.header
+    if header is None:  # checked by the caller
+        raise DatasetError(f"{source}: no readable MCAP Header")
+    written = dropped = 0
+    with atomic_path(dest) as tmp, tmp.open("wb") as f:
+        writer = Writer(f, chunk_size=1 << 20, compression=CompressionType.ZSTD)
+        writer.start(profile=header.profile, library=header.library)
+        schema_ids = {
+            old: writer.register_schema(s.name, s.encoding, s.data)
+            for old, s in sorted(scan.schemas.items())
+        }
+        channel_ids = {}
+        for old, ch in sorted(scan.channels.items()):
+            if ch.schema_id and ch.schema_id not in schema_ids:
+                continue  # its schema was lost: its messages cannot be decoded
+            channel_ids[old] = writer.register_channel(
+                ch.topic, ch.message_encoding, schema_ids.get(ch.schema_id, 0), dict(ch.metadata)
+            )
+        for item in scan.items:
+            if isinstance(item, Message):
+                new = channel_ids.get(item.channel_id)
+                if new is None:
+                    dropped += 1
+                    continue
+                writer.add_message(new, item.log_time, item.data, item.publish_time, item.sequence)
+                written += 1
+            elif isinstance(item, Metadata):
+                writer.add_metadata(item.name, dict(item.metadata))
+            elif isinstance(item, Attachment):
+                writer.add_attachment(
+                    item.create_time, item.log_time, item.name, item.media_type, item.data
+                )
+        writer.add_metadata(
+            RECOVERY_METADATA,
+            {
+                "source": source.name,
+                "source_bytes": str(size),
+                "bytes_read": str(scan.bytes_read),
+                "chunks_recovered": str(scan.chunks_ok),
+                "chunks_corrupt": str(scan.chunks_bad),
+                "messages": str(written),
+                "messages_unverified": str(scan.unverified),
+                "recovered_by": f"phri-data {__version__}",
+            },
+        )
+        writer.finish()  # type: ignore[no-untyped-call]
+    return written, dropped

@@ -1,0 +1,177 @@
+"""Step 5 of `phri dataset repair`: the sessions, corrections and plans tables.
+
+A table that is missing, unreadable, lacks columns or changed since ``dataset.json`` was written
+is *untrusted*: every session's rows are regenerated from its MCAP (`regenerate.session_rows`).
+Otherwise the rows of each session are checked (sessions: exactly one finite row; corrections:
+as many finite rows as its ``n_corrections``, ``t_start_ns <= t_end_ns``; plans: finite rows,
+``t_ns`` non-decreasing) and only the sessions whose rows fail, were added, or whose
+MCAP changed are regenerated; every other row is kept as it is. A session that needs new rows
+but has no intact MCAP keeps its old rows and is reported as unfixed. The three tables are
+regenerated together (one decode per session), in the order of the session list; a table whose
+new content equals the file on disk is not rewritten.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any, Final
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from phri_data.datasets.atomic import temporary_path
+from phri_data.datasets.integrity import ROW_TABLES, nonfinite_rows
+from phri_data.datasets.manifest import sha256_file
+from phri_data.datasets.regenerate import session_rows
+from phri_data.datasets.repair_files import RepairState
+from phri_data.datasets.verify import Problem
+from phri_data.errors import DatasetError, PhriDataError
+from phri_data.recorders.tables import (
+    CORRECTIONS_SCHEMA,
+    PLANS_SCHEMA,
+    read_rows_table,
+    write_rows_table,
+)
+from phri_data.schema.sessions import SESSIONS_SCHEMA
+
+SCHEMAS: Final = {
+    "sessions": SESSIONS_SCHEMA,
+    "corrections": CORRECTIONS_SCHEMA,
+    "plans": PLANS_SCHEMA,
+}
+_INVALID: Final = "__invalid__"
+"""Key marking an old row with NaN / inf values."""
+Rows = dict[str, list[dict[str, Any]]]
+"""Rows of one table by session id."""
+
+
+def repair_tables(s: RepairState) -> None:
+    """Check and, where needed, regenerate the three tables (module docstring)."""
+    old: dict[str, Rows | None] = {}
+    why: dict[str, str] = {}
+    for name, rel in ROW_TABLES.items():
+        old[name], reason = _read(s, name, rel)
+        if reason:
+            why[name] = reason
+    regen = set(s.added) | s.changed_mcaps
+    if why:
+        regen |= set(s.sessions)
+    regen |= _invalid_sessions(s.sessions, old)
+    if not regen:
+        s.validated |= set(ROW_TABLES.values())
+        return
+    new: dict[str, Rows] = {name: dict(rows or {}) for name, rows in old.items()}
+    for sid in s.sessions:
+        if sid not in regen:
+            continue
+        old_row = _first(old["sessions"], sid) if "sessions" not in why else None
+        try:
+            if not s.complete.get(sid):
+                raise DatasetError("its MCAP is incomplete or missing")
+            rows = session_rows(s.decode(sid), old_row)
+        except PhriDataError as err:
+            if any(sid not in (new[name] or {}) for name in ("sessions", "plans")):
+                s.unfixed.append(Problem(ROW_TABLES["sessions"], f"session {sid!r}: {err}"))
+            continue
+        new["sessions"][sid] = [rows.session]
+        new["corrections"][sid] = rows.corrections
+        new["plans"][sid] = rows.plans
+    for name, rel in ROW_TABLES.items():
+        ordered = [row for sid in s.sessions for row in new[name].get(sid, [])]
+        _write(s, name, rel, ordered, why.get(name, "rows of some sessions were invalid"))
+
+
+def _read(s: RepairState, name: str, rel: str) -> tuple[Rows | None, str]:
+    """(rows by session, "" if trusted / why it is not)."""
+    path = s.root / rel
+    if not path.is_file():
+        return None, "missing"
+    try:
+        table = pq.read_table(path)
+        rows = read_rows_table(path)
+    except (pa.ArrowException, OSError, PhriDataError) as err:
+        return None, f"unreadable: {' '.join(str(err).split())[:120]}"
+    if "session_id" not in table.column_names:
+        return None, "no session_id column"
+    missing = [f.name for f in SCHEMAS[name] if f.name not in table.column_names]
+    bad = _bad_rows(table)
+    by_sid: Rows = {}
+    for i, row in enumerate(rows):
+        if i in bad:
+            row[_INVALID] = True  # NaN / inf: dropped unless regenerated
+        by_sid.setdefault(str(row["session_id"]), []).append(row)
+    entry = s.manifest.files.get(rel)
+    if missing:
+        return by_sid, f"missing columns {missing}"
+    if entry is not None and sha256_file(path) != entry.sha256:
+        return by_sid, "changed since dataset.json was written"
+    return by_sid, ""
+
+
+def _bad_rows(table: pa.Table) -> set[int]:
+    bad: set[int] = set()
+    for name in table.column_names:
+        bad |= {int(i) for i in nonfinite_rows(table.column(name))}
+    return bad
+
+
+def _invalid_sessions(sessions: Sequence[str], old: Mapping[str, Rows | None]) -> set[str]:
+    out: set[str] = set()
+    srows, crows, prows = old["sessions"] or {}, old["corrections"] or {}, old["plans"] or {}
+    for sid in sessions:
+        row = srows.get(sid, [])
+        if len(row) != 1 or _INVALID in row[0]:
+            out.add(sid)
+            continue
+        corrections, plans = crows.get(sid, []), prows.get(sid, [])
+        want = row[0].get("n_corrections")
+        if want is not None and len(corrections) != want:
+            out.add(sid)
+        if any(_INVALID in r or r["t_start_ns"] > r["t_end_ns"] for r in corrections):
+            out.add(sid)
+        if any(_INVALID in r for r in plans) or not _ordered(plans):
+            out.add(sid)
+    return out
+
+
+def _ordered(plans: list[dict[str, Any]]) -> bool:
+    times = [int(r["t_ns"]) for r in plans]
+    return times == sorted(times)
+
+
+def _first(rows: Rows | None, sid: str) -> dict[str, Any] | None:
+    """The session's old sessions row (its only row, or one of identical duplicates), whose
+    finite final-state values `session_rows` may keep."""
+    found = (rows or {}).get(sid, [])
+    if not found:
+        return None
+    return found[0] if all(_same(found[0], r) for r in found[1:]) else None
+
+
+def _same(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    keys = a.keys() - {_INVALID}
+    if keys != b.keys() - {_INVALID}:
+        return False
+    return all(
+        np.array_equal(a[k], b[k]) if isinstance(a[k], np.ndarray) else a[k] == b[k] for k in keys
+    )
+
+
+def _write(s: RepairState, name: str, rel: str, rows: list[dict[str, Any]], why: str) -> None:
+    if any(_INVALID in r for r in rows):
+        s.unfixed.append(Problem(rel, "invalid rows remain (sessions without an intact MCAP)"))
+        rows = [r for r in rows if _INVALID not in r]
+    path = s.root / rel
+    probe = temporary_path(path)
+    try:
+        write_rows_table(probe, rows, SCHEMAS[name])
+    except (PhriDataError, OSError) as err:
+        s.unfixed.append(Problem(rel, f"cannot be regenerated: {err}"))
+        return
+    if path.is_file() and path.read_bytes() == probe.read_bytes():
+        probe.unlink()
+        s.validated.add(rel)
+        return
+    s.backup.install(rel, probe, f"regenerated ({why})")
+    s.validated.add(rel)

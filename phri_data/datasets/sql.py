@@ -1,0 +1,133 @@
+"""`phri dataset sql`: DuckDB over a dataset's Parquet tables, read-only.
+
+Each table is a view named after it: ``sessions`` (tables/sessions.parquet, one row per session
+with the DESIGN.md §8 metrics), ``corrections``, ``plans`` and ``steps`` (every
+``tables/steps/*.parquet``, one row per 1 kHz sample). "Mean effort per learner and task" is a
+query on ``sessions`` alone (it holds each session's effort), so it never reads joint data:
+
+    SELECT learner, task, avg(effort_l2_Nm) FROM sessions GROUP BY ALL
+
+Read-only use only: a query must be a single SELECT statement (``WITH ...`` and set operations
+included); anything else (COPY, ATTACH, CREATE, SET, PRAGMA, INSTALL, ...) is refused before it
+runs. The connection is in-memory, created per query, with external access locked to the
+dataset folder (``allowed_directories``, ``enable_external_access = false``, configuration
+locked), so a query cannot read files outside the dataset or write any file. Results are Arrow
+tables; `format_table` renders them as text.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+import duckdb
+import pyarrow as pa
+
+from phri_data.datasets.integrity import ROW_TABLES, STEPS_DIR, open_checked
+from phri_data.errors import DatasetError
+
+EFFORT_PER_LEARNER_AND_TASK = (
+    "SELECT learner, task, count(*) AS sessions, avg(effort_l2_Nm) AS mean_effort_l2_Nm "
+    "FROM sessions GROUP BY learner, task ORDER BY learner, task"
+)
+"""The scale benchmark's query (answered from sessions.parquet, no 1 kHz data read)."""
+
+
+@contextmanager
+def connect(root: str | os.PathLike[str]) -> Iterator[duckdb.DuckDBPyConnection]:
+    """An in-memory DuckDB connection with the dataset's views (module docstring), after the
+    dataset passed `open_checked`."""
+    ds = open_checked(root)
+    base = ds.root.resolve()
+    con = duckdb.connect(":memory:")
+    try:
+        for view, rel in ROW_TABLES.items():
+            if rel in ds.manifest.files:
+                _view(con, view, f"read_parquet({_literal(str(base / rel))})")
+        if any(rel.startswith(STEPS_DIR + "/") for rel in ds.manifest.files):
+            glob = _literal(str(base / STEPS_DIR / "*.parquet"))
+            _view(con, "steps", f"read_parquet({glob})")
+        con.execute(f"SET allowed_directories = [{_literal(str(base) + os.sep)}]")
+        con.execute("SET enable_external_access = false")
+        con.execute("SET lock_configuration = true")
+        yield con
+    finally:
+        con.close()
+
+
+def run_query(root: str | os.PathLike[str], sql: str) -> pa.Table:
+    """The result of one read-only SELECT over the dataset's views, as an Arrow table."""
+    with connect(root) as con:
+        check_select(con, sql)
+        try:
+            result = con.sql(sql).to_arrow_table()
+        except duckdb.Error as err:
+            raise DatasetError(f"query failed: {_one_line(str(err))}") from err
+    return result
+
+
+def check_select(con: duckdb.DuckDBPyConnection, sql: str) -> None:
+    """Raise DatasetError unless ``sql`` is exactly one SELECT statement."""
+    try:
+        statements = con.extract_statements(sql)
+    except duckdb.Error as err:
+        raise DatasetError(f"query does not parse: {_one_line(str(err))}") from err
+    if len(statements) != 1:
+        raise DatasetError(f"give exactly one SELECT statement, got {len(statements)}")
+    kind = statements[0].type
+    if kind != duckdb.StatementType.SELECT:
+        raise DatasetError(f"only SELECT queries are allowed (read-only), got {kind.name}")
+
+
+def format_table(table: pa.Table, limit: int = 100) -> str:
+    """Aligned text of the first ``limit`` rows (floats to 6 significant digits, lists inline)."""
+    names = table.column_names
+    shown = table.slice(0, limit).to_pylist()
+    cells = [[_cell(row[n]) for n in names] for row in shown]
+    widths = [max([len(n), *(len(r[i]) for r in cells)]) for i, n in enumerate(names)]
+    lines = ["  ".join(n.ljust(w) for n, w in zip(names, widths, strict=True)).rstrip()]
+    lines.append("  ".join("-" * w for w in widths))
+    lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in cells]
+    more = table.num_rows - len(shown)
+    lines.append(f"({table.num_rows} rows{f', first {limit} shown' if more > 0 else ''})")
+    return "\n".join(lines)
+
+
+def csv_rows(table: pa.Table) -> Iterator[list[str]]:
+    """Header, then every row as strings (lists and structs as JSON)."""
+    import json
+
+    yield list(table.column_names)
+    for batch in table.to_batches():
+        for row in batch.to_pylist():
+            yield [
+                "" if v is None else json.dumps(v) if isinstance(v, list | dict) else str(v)
+                for v in row.values()
+            ]
+
+
+def _view(con: duckdb.DuckDBPyConnection, name: str, source: str) -> None:
+    try:
+        con.execute(f'CREATE VIEW "{name}" AS SELECT * FROM {source}')
+    except duckdb.Error as err:
+        raise DatasetError(f"table {name!r} cannot be read: {_one_line(str(err))}") from err
+
+
+def _literal(text: str) -> str:
+    return "'" + text.replace("'", "''") + "'"
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return "NULL"
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, list):
+        return "[" + ", ".join(_cell(v) for v in value) + "]"
+    return str(value)
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
