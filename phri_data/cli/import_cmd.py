@@ -33,6 +33,10 @@ def import_logs(
         "'corl2017-p0[01]-*'.",
     ),
     overwrite: bool = typer.Option(False, help="Replace an existing dataset at --out."),
+    jobs: int = typer.Option(1, help="Sessions written in parallel."),
+    executor: str = typer.Option(
+        "process", help="process (local pool of --jobs) or ray (RAY_ADDRESS, else a local Ray)."
+    ),
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
     from phri_data.cli.progress import progress_bar
@@ -50,6 +54,8 @@ def import_logs(
             overwrite=overwrite,
             only=patterns,
             progress=callback,
+            jobs=jobs,
+            executor=executor,
         )
     for what, reason in sorted(result.skipped.items()):
         typer.echo(f"phri: skipped invalid {what}: {' '.join(reason.split())}", err=True)

@@ -67,3 +67,23 @@ def test_ray_record_and_evaluate_equal_process_bytes(tmp_path: Path) -> None:
             assert ray_json == want_json
         else:
             assert ev_ray[rel] == want, rel
+
+
+@pytest.mark.slow
+def test_ray_import_equals_process_bytes(tmp_path: Path, shared_datasets: Path) -> None:
+    pytest.importorskip("ray")
+    from phri_data.datasets.importers.run import import_study
+
+    trees = {}
+    for executor, jobs in (("process", 1), ("ray", 2)):
+        out = tmp_path / executor / "ds"
+        import_study(
+            "iact-corl2017",
+            shared_datasets / "iact_corl2017",
+            out,
+            only=["corl2017-p00-*"],
+            jobs=jobs,
+            executor=executor,
+        )
+        trees[executor] = _tree(out)
+    assert trees["ray"] == trees["process"]

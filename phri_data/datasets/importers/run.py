@@ -12,7 +12,8 @@ Steps, in this order:
 3. prepare the output folder (`phri_data.recorders.record.prepare_output_dir`: new or empty,
    or with ``overwrite`` a previous dataset) and write an empty manifest, so that an
    interrupted import leaves a dataset that lists no session and can be overwritten;
-4. per session, in session-id order: build its records and metrics
+4. per session (on an executor, in chunks of one task; results kept in session-id order):
+   build its records and metrics
    (`phri_data.datasets.importers.session`), write ``sessions/<id>.mcap`` (temporary name,
    renamed when complete) and ``tables/steps/<id>.parquet`` (atomic);
 5. write ``tables/{sessions,corrections,plans}.parquet`` and ``dataset.json`` (atomic).
@@ -30,6 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from phri_data.datasets.executors import make_executor
 from phri_data.datasets.importers import IMPORTERS, StudyImporter
 from phri_data.datasets.importers.base import StudySession
 from phri_data.datasets.importers.csvlog import StudyLogError
@@ -72,11 +74,16 @@ def import_study(
     only: Sequence[str] = (),
     name: str | None = None,
     progress: ProgressCallback | None = None,
+    jobs: int = 1,
+    executor: str = "process",
 ) -> ImportResult:
     """Import the study folder `folder` into the dataset `out_dir` (see the module docstring).
 
-    progress(done, total) is called with the number of sessions written.
+    progress(done, total) is called with the number of sessions written. Step 4 runs on
+    `executor` (`phri_data.datasets.executors`) in up to `jobs` chunks per task; the dataset
+    is byte-identical for any `jobs` and executor.
     """
+    make_executor(executor, jobs)  # unknown executor or bad jobs: fail before reading
     imp = IMPORTERS.get(importer)() if isinstance(importer, str) else importer
     src, out = Path(folder), Path(out_dir)
     found = imp.find_sessions(src)
@@ -117,31 +124,83 @@ def import_study(
     }
     dataset_name = name or out.name
     write_manifest(out, name=dataset_name, generator=generator, sessions=[], files={})
-    kin = ArmKinematics()
-    models: dict[str, TaskModel] = {}
     files: dict[str, str] = {}
     corrections: list[dict[str, Any]] = []
     plans: list[dict[str, Any]] = []
     if progress:
         progress(0, len(sessions))
-    for i, session in enumerate(sessions):
-        if session.task not in models:
-            models[session.task] = TaskModel.build(session.task, kin)
-        built = build_session(session, imp, models[session.task], i, src)
-        files.update(write_session(built, out, kin))
-        rows_c, rows_p = session_rows(built)
-        corrections += rows_c
-        plans += rows_p
-        result.rows.append(built.summary)
-        result.session_ids.append(built.session_id)
+    runner = make_executor(executor, jobs)
+    chunks = _chunks(sessions, jobs, imp, src, out)
+    done = 0
+    written: list[_Written] = []
+    for chunk_result in runner.map_ordered(import_chunk, chunks):
+        written += chunk_result
+        done += len(chunk_result)
         if progress:
-            progress(i + 1, len(sessions))
+            progress(done, len(sessions))
+    for w in sorted(written, key=lambda w: w.index):
+        files.update(w.files)
+        corrections += w.corrections
+        plans += w.plans
+        result.rows.append(w.summary)
+        result.session_ids.append(w.session_id)
     for rel in write_dataset_tables(out, result.rows, corrections, plans):
         files[rel] = sha256_file(out / rel)
     write_manifest(
         out, name=dataset_name, generator=generator, sessions=result.session_ids, files=files
     )
     return result
+
+
+@dataclass(frozen=True)
+class _Chunk:
+    """One executor task: consecutive sessions of one task, with their import indices."""
+
+    importer: StudyImporter
+    src: Path
+    out: Path
+    task: str
+    sessions: tuple[tuple[int, StudySession], ...]
+
+
+@dataclass(frozen=True)
+class _Written:
+    index: int
+    session_id: str
+    files: dict[str, str]
+    corrections: list[dict[str, Any]]
+    plans: list[dict[str, Any]]
+    summary: dict[str, Any]
+
+
+def _chunks(
+    sessions: Sequence[StudySession], jobs: int, imp: StudyImporter, src: Path, out: Path
+) -> list[_Chunk]:
+    """Per task (first-appearance order), its sessions in at most `jobs` contiguous chunks: a
+    chunk builds its task model (reference plans, memoized final plans) once."""
+    by_task: dict[str, list[tuple[int, StudySession]]] = {}
+    for i, session in enumerate(sessions):
+        by_task.setdefault(session.task, []).append((i, session))
+    chunks = []
+    for task, items in by_task.items():
+        n = min(jobs, len(items))
+        for k in range(n):
+            part = items[k * len(items) // n : (k + 1) * len(items) // n]
+            chunks.append(_Chunk(imp, src, out, task, tuple(part)))
+    return chunks
+
+
+def import_chunk(chunk: _Chunk) -> list[_Written]:
+    """Build and write every session of `chunk` (`sessions/<id>.mcap` and its steps table)."""
+    kin = ArmKinematics()
+    model = TaskModel.build(chunk.task, kin)
+    written = []
+    for i, session in chunk.sessions:
+        built = build_session(session, chunk.importer, model, i, chunk.src)
+        files = write_session(built, chunk.out, kin)
+        rows_c, rows_p = session_rows(built)
+        written.append(_Written(i, built.session_id, files, rows_c, rows_p, built.summary))
+    return written
 
 
 def _matches(session_id: str, patterns: Sequence[str]) -> bool:
