@@ -40,7 +40,7 @@ def view(
 
     result, source = viewer.view(path, session, evaluation, save)
     if result.recovery is not None:
-        typer.echo(f"{source.mcap_path}: damaged MCAP, {result.recovery.describe()}")
+        typer.echo(f"{source.mcap_path}: damaged MCAP, {result.recovery}")
     learners = ", ".join(result.learners) or "none"
     typer.echo(f"session {result.session_id}: θ̂ series: {learners}")
     if save is not None:

@@ -262,41 +262,6 @@ class _Scanner:
         raise ValueError(f"unsupported chunk compression {compression!r}")
 
 
-def write_mcap(scan: McapScan, dst: str | os.PathLike[str]) -> Path:
-    """Write everything ``scan`` holds (scan it with ``topics=None``) as a new, indexed MCAP
-    at ``dst``: same profile, schemas, channels, metadata and attachments, messages in log-time
-    order (stable), zstd chunks. Returns ``dst``."""
-    from mcap.writer import CompressionType, Writer
-
-    out = Path(dst)
-    with out.open("wb") as f:
-        writer = Writer(f, compression=CompressionType.ZSTD)
-        writer.start(profile=scan.profile, library="phri-data recovery")
-        schema_ids = {
-            sid: writer.register_schema(s.name, s.encoding, s.data)
-            for sid, s in sorted(scan.schemas.items())
-        }
-        channel_ids: dict[str, int] = {}
-        for _cid, ch in sorted(scan.channels.items()):
-            if ch.topic not in channel_ids:
-                channel_ids[ch.topic] = writer.register_channel(
-                    ch.topic, ch.message_encoding, schema_ids.get(ch.schema_id, 0)
-                )
-        order = sorted(
-            (t, rank, i, topic)
-            for rank, (topic, messages) in enumerate(scan.messages.items())
-            for i, (t, _) in enumerate(messages)
-        )
-        for t, _rank, i, topic in order:
-            writer.add_message(channel_ids[topic], t, scan.messages[topic][i][1], t)
-        for name, values in scan.metadata.items():
-            writer.add_metadata(name, values)
-        for a in scan.attachments:
-            writer.add_attachment(a.create_time_ns, a.log_time_ns, a.name, a.media_type, a.data)
-        writer.finish()  # type: ignore[no-untyped-call]
-    return out
-
-
 def _string(body: memoryview, at: int) -> tuple[str, int]:
     n = struct.unpack_from("<I", body, at)[0]
     end = at + 4 + n

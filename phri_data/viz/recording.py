@@ -1,8 +1,9 @@
 """Build the Rerun recording (.rrd) of one session MCAP (`build_rrd`).
 
-1. The MCAP is scanned once (`phri_data.datasets.mcap_scan`). A file without its footer (a
-   killed recorder) or with damaged chunks is first rewritten, with every readable message, to
-   a temporary indexed MCAP: Rerun's importer alone turns such a file into an empty recording.
+1. A file without its footer (a killed recorder) is first rebuilt with every readable message
+   into a temporary indexed MCAP (`phri_data.datasets.mcap_recovery.recover_mcap`): Rerun's
+   importer alone turns such a file into an empty recording that exits 0. The (rebuilt) file
+   is then scanned once for the viewer's topics (`phri_data.datasets.mcap_scan`).
 2. Rerun's own MCAP importer (``log_file_from_path``, the same code as ``rerun mcap convert``)
    brings the robot from ``/robot_description`` + ``/tf``, the EE pose and the joint plots.
 3. `phri_data.viz.layers` adds force arrows, the hand and its prediction, the paths, the task
@@ -20,7 +21,8 @@ from typing import Final
 
 import rerun as rr
 
-from phri_data.datasets.mcap_scan import McapScan, has_footer, scan_mcap, write_mcap
+from phri_data.datasets.mcap_recovery import RecoveryReport, recover_mcap
+from phri_data.datasets.mcap_scan import has_footer, scan_mcap
 from phri_data.errors import PhriDataError, ViewerError
 from phri_data.tasks.base import Scene
 from phri_data.viz import layers
@@ -31,26 +33,19 @@ from phri_data.viz.streams import VIEW_TOPICS, SessionStreams, decode_streams
 APPLICATION_ID: Final = "phri-data"
 
 
-@dataclass(frozen=True)
-class Recovery:
-    """How much of a damaged MCAP was readable."""
-
-    messages: int
-    chunks: int
-    damaged_chunks: int
-    bytes_read: int
-    file_bytes: int
-    seconds: float
-    reason: str
-
-    def describe(self) -> str:
-        share = 100.0 * self.bytes_read / max(self.file_bytes, 1)
-        damaged = f", {self.damaged_chunks} damaged chunk(s) skipped" if self.damaged_chunks else ""
-        return (
-            f"recovered {self.messages} messages in {self.chunks} complete chunks "
-            f"({self.seconds:.1f} s of session, {share:.0f} % of the file's bytes{damaged}; "
-            f"{self.reason})"
-        )
+def describe_recovery(report: RecoveryReport, seconds: float) -> str:
+    """One line: how much of a damaged MCAP `recover_mcap` kept."""
+    share = 100.0 * report.bytes_read / max(report.bytes_total, 1)
+    lost = f", {report.chunks_corrupt} damaged chunk(s) skipped" if report.chunks_corrupt else ""
+    tail = (
+        f", {report.messages_unverified} of them from a cut-off last chunk"
+        if report.messages_unverified
+        else ""
+    )
+    return (
+        f"recovered {report.messages} messages in {report.chunks_recovered} complete chunks"
+        f"{tail} ({seconds:.1f} s of session, {share:.0f} % of the file's bytes{lost})"
+    )
 
 
 @dataclass(frozen=True)
@@ -60,7 +55,8 @@ class RrdResult:
     rrd_path: Path
     session_id: str
     learners: tuple[str, ...]
-    recovery: Recovery | None
+    recovery: str | None
+    """`describe_recovery` of a damaged input, None for an intact one."""
 
 
 def build_rrd(mcap_path: Path, rrd_path: Path, evaluation_dir: Path | None = None) -> RrdResult:
@@ -69,7 +65,6 @@ def build_rrd(mcap_path: Path, rrd_path: Path, evaluation_dir: Path | None = Non
     Raises ViewerError (or another PhriDataError) for a file that is not an MCAP, holds no
     readable message, or an evaluation without this session.
     """
-    intact = has_footer(mcap_path)
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=mcap_path.stem)
     try:
         rec.save(rrd_path)
@@ -77,19 +72,22 @@ def build_rrd(mcap_path: Path, rrd_path: Path, evaluation_dir: Path | None = Non
         raise ViewerError(f"{rrd_path}: cannot write the recording: {err}") from err
     with tempfile.TemporaryDirectory(prefix="phri-view-") as tmp:
         try:
-            if intact:  # Rerun's importer runs in its own thread while we decode
-                rec.log_file_from_path(mcap_path)
-            scan = scan_mcap(mcap_path, VIEW_TOPICS if intact else None)
+            source, report = mcap_path, None
+            if not has_footer(mcap_path):
+                source = Path(tmp) / "recovered.mcap"
+                report = recover_mcap(mcap_path, source)
+            rec.log_file_from_path(source)  # Rerun's importer runs in its own thread
+            scan = scan_mcap(source, VIEW_TOPICS)
             if not scan.message_count():
-                raise ViewerError(
-                    f"{mcap_path}: no readable message ({scan.stop_reason or 'the file is empty'})"
-                )
+                reason = "; ".join(report.problems) if report else "no message"
+                raise ViewerError(f"{mcap_path}: no readable message ({reason})")
             streams = decode_streams(scan)
+            first, last = streams.t_range_ns
             recovery = None
-            if not (scan.complete and not scan.damaged_chunks):
-                recovery = _recovery(scan, streams)
-            if not intact:
-                rec.log_file_from_path(write_mcap(scan, Path(tmp) / "recovered.mcap"))
+            if report is not None or scan.damaged_chunks:
+                if report is None:  # intact summary but a damaged chunk inside
+                    report = recover_mcap(mcap_path, Path(tmp) / "checked.mcap")
+                recovery = describe_recovery(report, (last - first) / 1e9)
             session_id = streams.facts.get("session_id") or mcap_path.stem
             series = _theta_series(streams, session_id, evaluation_dir)
             _send_layers(rec, streams, series, recovery)
@@ -117,7 +115,7 @@ def _send_layers(
     rec: rr.RecordingStream,
     streams: SessionStreams,
     series: list[layers.ThetaSeries],
-    recovery: Recovery | None,
+    recovery: str | None,
 ) -> None:
     features = streams.feature_names
     rec.send_blueprint(default_blueprint(features))
@@ -144,28 +142,13 @@ def _scene(task_name: str) -> Scene | None:
     return task.scene(ArmKinematics())
 
 
-def _recovery(scan: McapScan, streams: SessionStreams) -> Recovery:
-    first, last = streams.t_range_ns
-    return Recovery(
-        messages=scan.message_count(),
-        chunks=scan.chunks,
-        damaged_chunks=scan.damaged_chunks,
-        bytes_read=scan.bytes_read,
-        file_bytes=scan.file_bytes,
-        seconds=(last - first) / 1e9,
-        reason=scan.stop_reason or "damaged chunks",
-    )
-
-
-def info_markdown(
-    streams: SessionStreams, learners: tuple[str, ...], recovery: Recovery | None
-) -> str:
+def info_markdown(streams: SessionStreams, learners: tuple[str, ...], recovery: str | None) -> str:
     """The metadata panel: session facts, human-model parameters, θ series, recovery note."""
     facts = dict(streams.facts)
     params = _json_object(facts.pop("human_params", ""))
     lines = [f"# Session `{facts.get('session_id', '?')}`", ""]
     if recovery is not None:
-        lines += [f"> **Damaged file:** {recovery.describe()}", ""]
+        lines += [f"> **Damaged file:** {recovery}", ""]
     lines += ["| fact | value |", "|---|---|"]
     lines += [f"| {k} | `{v}` |" for k, v in sorted(facts.items())]
     if params:

@@ -9,7 +9,7 @@ import pytest
 from mcap.reader import make_reader
 
 from phri_data.cli.main import main
-from phri_data.datasets.mcap_scan import has_footer, scan_mcap, write_mcap
+from phri_data.datasets.mcap_scan import has_footer, scan_mcap
 from phri_data.errors import DatasetError
 
 
@@ -38,7 +38,7 @@ def test_scan_of_an_intact_file_matches_the_reference_reader(session_mcap: Path)
 
 
 @pytest.mark.parametrize("fraction", [0.1, 0.35, 0.6, 0.95])
-def test_truncated_file_keeps_every_complete_chunk_and_rewrites(
+def test_truncated_file_keeps_a_prefix_of_every_topic(
     session_mcap: Path, tmp_path: Path, fraction: float
 ) -> None:
     data = session_mcap.read_bytes()
@@ -49,11 +49,8 @@ def test_truncated_file_keeps_every_complete_chunk_and_rewrites(
     assert not scan.complete and not has_footer(cut) and scan.stop_reason
     for topic, messages in scan.messages.items():  # a prefix of every topic, nothing invented
         assert messages == full.messages[topic][: len(messages)]
-    fixed = write_mcap(scan, tmp_path / "fixed.mcap")
-    assert has_footer(fixed)
-    assert _reference_counts(fixed) == Counter({t: len(m) for t, m in scan.messages.items() if m})
-    again = scan_mcap(fixed)
-    assert again.metadata == scan.metadata and again.profile == "ros2"
+    assert scan.metadata == full.metadata and scan.profile == "ros2"
+    assert scan.bytes_read <= len(data) * fraction
 
 
 def test_bit_flip_in_a_chunk_skips_only_that_chunk(session_mcap: Path, tmp_path: Path) -> None:

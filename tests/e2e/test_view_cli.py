@@ -13,6 +13,7 @@ import pytest
 from helpers import rerun_cli, rrd_columns, rrd_rows, run_cli, tree_bytes
 
 from phri_data.cli.main import main
+from phri_data.datasets.mcap_recovery import recover_mcap
 from phri_data.datasets.mcap_scan import scan_mcap
 
 SESSION = "cup-map-rational-s0-0000"
@@ -141,13 +142,15 @@ def test_truncated_mcap_is_recovered(
     rrd = tmp_path / "cut.rrd"
     res = run_cli(capsys, "view", str(cut), "--save", str(rrd))
     assert res.code == 0, res.err
-    scan = scan_mcap(cut)
-    assert not scan.complete and scan.chunks > 0
-    assert f"recovered {scan.message_count()} messages in {scan.chunks} complete chunks" in res.out
+    report = recover_mcap(cut, tmp_path / "expected.mcap")
+    assert not report.source_complete and report.chunks_recovered > 0
+    said = f"recovered {report.messages} messages in {report.chunks_recovered} complete chunks"
+    assert said in res.out
     assert rerun_cli("rrd", "verify", rrd).returncode == 0
     rows = rrd_rows(rrd)
+    scan = scan_mcap(tmp_path / "expected.mcap")
     # Rerun's importer saw every recovered message (a bare convert would give an empty .rrd)
-    assert rows[("/tf", "Transform3D:quaternion")] >= len(scan.messages["/tf"])
+    assert rows[("/tf", "Transform3D:quaternion")] >= len(scan.messages["/tf"]) > 0
     assert rows[("/world/human/force", "Arrows3D:vectors")] == len(scan.messages["/human/wrench"])
     assert cut.read_bytes() == data[: int(len(data) * 0.6)]
 
