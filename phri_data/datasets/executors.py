@@ -7,8 +7,9 @@ One Protocol (`Executor`), one registry (`EXECUTORS`, entry-point group
   ``jobs`` workers, each with one BLAS thread.
 * ``ray``: the same tasks as Ray remote functions (``pip install "phri-data[ray]"``). It joins
   the cluster at ``RAY_ADDRESS`` when that is set, and otherwise starts a local Ray with
-  ``jobs`` CPUs, which it shuts down when done. Workers must see the same filesystem as the
-  caller (the output folder): a cluster needs shared storage.
+  ``jobs`` CPUs (dashboard off; Ray itself listens on the node's address, never loopback,
+  behind its token authentication), which it shuts down when done. Workers must see the same
+  filesystem as the caller (the output folder): a cluster needs shared storage.
 
 Both yield results in submission order, whatever order the tasks finish in, so every output
 built from them is byte-identical across executors and ``jobs``. A task function must be a
