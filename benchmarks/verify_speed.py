@@ -29,7 +29,7 @@ import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from phri_data.datasets.verify import verify_dataset  # noqa: E402
+from phri_data.datasets.integrity.verify import verify_dataset  # noqa: E402
 from phri_data.recorders.config import RecordConfig  # noqa: E402
 from phri_data.recorders.record import record_dataset  # noqa: E402
 

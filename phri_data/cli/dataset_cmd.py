@@ -95,7 +95,7 @@ def verify(
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
     from phri_data.cli.progress import progress_bar
-    from phri_data.datasets.verify import verify_dataset
+    from phri_data.datasets.integrity.verify import verify_dataset
 
     with progress_bar(f"verifying {dataset}", enabled=not quiet) as callback:
         report = verify_dataset(dataset, progress=callback)
@@ -118,7 +118,7 @@ def repair(
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
     from phri_data.cli.progress import progress_bar
-    from phri_data.datasets.repair import repair_dataset
+    from phri_data.datasets.integrity.repair import repair_dataset
 
     with progress_bar(f"repairing {dataset}", enabled=not quiet) as callback:
         report = repair_dataset(dataset, progress=callback)

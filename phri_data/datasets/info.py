@@ -15,7 +15,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.compute as pc
 
-from phri_data.datasets.integrity import open_checked
+from phri_data.datasets.integrity.checks import open_checked
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any, Final
 
 from phri_data.datasets.atomic import temporary_path
-from phri_data.datasets.integrity import CheckedDataset, mcap_rel, open_checked, steps_rel
+from phri_data.datasets.integrity.checks import CheckedDataset, mcap_rel, open_checked, steps_rel
 from phri_data.datasets.subset import Part, ProgressCallback, check_output_dir, write_subset
 from phri_data.errors import ConfigError, DatasetError
 

@@ -25,7 +25,7 @@ from typing import Any
 import duckdb
 import pyarrow as pa
 
-from phri_data.datasets.integrity import ROW_TABLES, STEPS_DIR, open_checked
+from phri_data.datasets.integrity.checks import ROW_TABLES, STEPS_DIR, open_checked
 from phri_data.errors import DatasetError
 
 EFFORT_PER_LEARNER_AND_TASK = (

@@ -24,7 +24,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from phri_data.datasets.atomic import fsync_dir, temporary_path
-from phri_data.datasets.integrity import (
+from phri_data.datasets.integrity.checks import (
     ROW_TABLES,
     CheckedDataset,
     mcap_rel,

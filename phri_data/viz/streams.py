@@ -22,7 +22,7 @@ from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
 from numpy.typing import NDArray
 
-from phri_data.datasets.mcap_scan import McapScan
+from phri_data.datasets.mcapfile.scan import McapScan
 from phri_data.errors import ViewerError
 from phri_data.robot.description import JOINT_NAMES
 from phri_data.schema import cdr

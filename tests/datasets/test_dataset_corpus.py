@@ -12,9 +12,9 @@ from bad_corpus import CASES, S0, S1, build, tree_hashes
 from corpus_source import small_source
 
 from phri_data.cli.main import main
-from phri_data.datasets.mcap_check import check_mcap
-from phri_data.datasets.repair import repair_dataset
-from phri_data.datasets.verify import verify_dataset
+from phri_data.datasets.integrity.repair import repair_dataset
+from phri_data.datasets.integrity.verify import verify_dataset
+from phri_data.datasets.mcapfile.check import check_mcap
 from phri_data.errors import DatasetError
 
 NAMES = sorted(CASES)

@@ -21,13 +21,13 @@ from corpus_source import small_source
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from phri_data.datasets.integrity import open_checked
+from phri_data.datasets.integrity.checks import open_checked
+from phri_data.datasets.integrity.manifest_check import lenient_manifest
+from phri_data.datasets.integrity.verify import EXPECTED_TOPICS
 from phri_data.datasets.manifest import read_manifest
-from phri_data.datasets.manifest_check import lenient_manifest
-from phri_data.datasets.mcap_check import check_mcap
-from phri_data.datasets.mcap_decode import decode_session
-from phri_data.datasets.mcap_recovery import recover_mcap
-from phri_data.datasets.verify import EXPECTED_TOPICS
+from phri_data.datasets.mcapfile.check import check_mcap
+from phri_data.datasets.mcapfile.decode import decode_session
+from phri_data.datasets.mcapfile.recovery import recover_mcap
 from phri_data.errors import PhriDataError
 
 FUZZ = settings(
@@ -144,7 +144,7 @@ ATHERIS_HARNESS = textwrap.dedent(
     import mcap.reader, numpy, zstandard  # imported first: only phri_data is instrumented
     import atheris
     with atheris.instrument_imports(include=["phri_data.datasets"]):
-        from phri_data.datasets.mcap_check import check_mcap
+        from phri_data.datasets.mcapfile.check import check_mcap
         from phri_data.errors import PhriDataError
 
     def one(data: bytes) -> None:

@@ -14,9 +14,9 @@ from corpus_source import map_source, small_source
 
 from phri_data.datasets import manifest as mf
 from phri_data.datasets.info import dataset_info, info_lines
+from phri_data.datasets.integrity.verify import verify_dataset
 from phri_data.datasets.merge import merge_datasets, split_dataset, split_key
 from phri_data.datasets.sql import EFFORT_PER_LEARNER_AND_TASK, format_table, run_query
-from phri_data.datasets.verify import verify_dataset
 from phri_data.errors import ConfigError, DatasetError
 
 

@@ -11,10 +11,14 @@ import pyarrow.parquet as pq
 import pytest
 from corpus_source import map_source
 
-from phri_data.datasets.mcap_decode import decode_session
-from phri_data.datasets.regenerate import FINAL_STATE_COLUMNS, session_rows, steps_table_of
-from phri_data.datasets.repair import repair_dataset
-from phri_data.datasets.verify import verify_dataset
+from phri_data.datasets.integrity.regenerate import (
+    FINAL_STATE_COLUMNS,
+    session_rows,
+    steps_table_of,
+)
+from phri_data.datasets.integrity.repair import repair_dataset
+from phri_data.datasets.integrity.verify import verify_dataset
+from phri_data.datasets.mcapfile.decode import decode_session
 from phri_data.errors import DatasetError
 from phri_data.recorders.tables import (
     CORRECTIONS_SCHEMA,

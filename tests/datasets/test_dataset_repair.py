@@ -15,9 +15,9 @@ from bad_corpus import S0, S1, rehash, tree_hashes
 from corpus_source import small_source
 from mcap.reader import make_reader
 
-from phri_data.datasets.mcap_check import check_mcap
-from phri_data.datasets.repair import repair_dataset
-from phri_data.datasets.verify import verify_dataset
+from phri_data.datasets.integrity.repair import repair_dataset
+from phri_data.datasets.integrity.verify import verify_dataset
+from phri_data.datasets.mcapfile.check import check_mcap
 from phri_data.errors import DatasetError
 
 

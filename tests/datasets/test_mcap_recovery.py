@@ -10,9 +10,9 @@ from mcap.reader import make_reader
 from mcap.records import Message
 from mcap.stream_reader import StreamReader
 
-from phri_data.datasets.mcap_check import check_mcap
-from phri_data.datasets.mcap_recovery import RECOVERY_METADATA, recover_mcap
-from phri_data.datasets.verify import EXPECTED_TOPICS
+from phri_data.datasets.integrity.verify import EXPECTED_TOPICS
+from phri_data.datasets.mcapfile.check import check_mcap
+from phri_data.datasets.mcapfile.recovery import RECOVERY_METADATA, recover_mcap
 from phri_data.errors import DatasetError
 
 Msg = tuple[str, int, int, bytes]

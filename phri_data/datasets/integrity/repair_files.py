@@ -17,10 +17,10 @@ from pathlib import Path
 from typing import Any
 
 from phri_data.datasets.atomic import atomic_path, fsync_dir
-from phri_data.datasets.integrity import BACKUP_DIR, mcap_rel
+from phri_data.datasets.integrity.checks import BACKUP_DIR, mcap_rel
+from phri_data.datasets.integrity.verify import Problem
 from phri_data.datasets.manifest import Manifest
-from phri_data.datasets.mcap_decode import DecodedSession, decode_session
-from phri_data.datasets.verify import Problem
+from phri_data.datasets.mcapfile.decode import DecodedSession, decode_session
 from phri_data.errors import DatasetError
 
 

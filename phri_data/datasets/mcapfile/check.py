@@ -30,7 +30,7 @@ from mcap.reader import SeekingReader
 from mcap.records import Attachment, Chunk, ChunkIndex, Footer, Header, Metadata
 from mcap.summary import Summary
 
-from phri_data.datasets.mcap_io import (
+from phri_data.datasets.mcapfile.records import (
     FOOTER_BYTES,
     MAGIC,
     Buffer,

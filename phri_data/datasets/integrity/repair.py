@@ -38,7 +38,13 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from phri_data.datasets.atomic import atomic_write_bytes, is_temporary, temporary_path
-from phri_data.datasets.integrity import BACKUP_DIR, mcap_rel, session_of, steps_rel
+from phri_data.datasets.integrity.checks import BACKUP_DIR, mcap_rel, session_of, steps_rel
+from phri_data.datasets.integrity.manifest_check import lenient_manifest
+from phri_data.datasets.integrity.regenerate import steps_table_of
+from phri_data.datasets.integrity.repair_files import Backup, RepairState
+from phri_data.datasets.integrity.repair_tables import repair_tables
+from phri_data.datasets.integrity.verify import EXPECTED_TOPICS, Problem
+from phri_data.datasets.integrity.verify_tables import check_steps
 from phri_data.datasets.manifest import (
     CREATED_BY,
     MANIFEST_NAME,
@@ -47,14 +53,8 @@ from phri_data.datasets.manifest import (
     scan_files,
     sha256_file,
 )
-from phri_data.datasets.manifest_check import lenient_manifest
-from phri_data.datasets.mcap_check import check_mcap
-from phri_data.datasets.mcap_recovery import RECOVERY_METADATA, recover_mcap
-from phri_data.datasets.regenerate import steps_table_of
-from phri_data.datasets.repair_files import Backup, RepairState
-from phri_data.datasets.repair_tables import repair_tables
-from phri_data.datasets.verify import EXPECTED_TOPICS, Problem
-from phri_data.datasets.verify_tables import check_steps
+from phri_data.datasets.mcapfile.check import check_mcap
+from phri_data.datasets.mcapfile.recovery import RECOVERY_METADATA, recover_mcap
 from phri_data.errors import DatasetError
 from phri_data.recorders.tables import write_parquet
 from phri_data.schema.records import FORMAT_VERSION

@@ -23,7 +23,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 
-from phri_data.datasets.integrity import REQUIRED_SESSION_COLUMNS, nonfinite_problems
+from phri_data.datasets.integrity.checks import REQUIRED_SESSION_COLUMNS, nonfinite_problems
 from phri_data.recorders.tables import CORRECTIONS_SCHEMA, PLANS_SCHEMA, STEPS_SCHEMA
 
 

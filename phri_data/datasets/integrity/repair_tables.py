@@ -21,11 +21,11 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from phri_data.datasets.atomic import temporary_path
-from phri_data.datasets.integrity import ROW_TABLES, nonfinite_rows
+from phri_data.datasets.integrity.checks import ROW_TABLES, nonfinite_rows
+from phri_data.datasets.integrity.regenerate import session_rows
+from phri_data.datasets.integrity.repair_files import RepairState
+from phri_data.datasets.integrity.verify import Problem
 from phri_data.datasets.manifest import sha256_file
-from phri_data.datasets.regenerate import session_rows
-from phri_data.datasets.repair_files import RepairState
-from phri_data.datasets.verify import Problem
 from phri_data.errors import DatasetError, PhriDataError
 from phri_data.recorders.tables import (
     CORRECTIONS_SCHEMA,

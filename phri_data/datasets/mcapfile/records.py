@@ -1,7 +1,7 @@
 """Fault-tolerant access to MCAP records in an in-memory buffer (``bytes`` or an ``mmap``).
 
-The shared layer below `mcap_check` (verify), `mcap_recovery` (repair, the viewer) and
-`mcap_decode` (regenerating tables). Records are parsed with the ``mcap`` library's own record
+The shared layer below `check` (verify), `recovery` (repair, the viewer) and
+`decode` (regenerating tables). Records are parsed with the ``mcap`` library's own record
 classes; what this module adds is bounds checking and error containment for untrusted bytes:
 
 * `guard` turns every decoding failure (a truncated record, a bad length or UTF-8 string, corrupt

@@ -9,7 +9,7 @@ left it, and writes every message it can still read into ``dst`` with the ``mcap
   appearance, consistently for every message;
 * a chunk whose data decompresses and matches its CRC-32 gives all its messages; a corrupt chunk
   is skipped and counted (``chunks_corrupt``), and a record whose length can no longer be
-  trusted is skipped by resynchronising on the next zstd chunk (`mcap_io.next_chunk_start`);
+  trusted is skipped by resynchronising on the next zstd chunk (`records.next_chunk_start`);
 * the readable prefix of a chunk cut off by the end of the file is kept too (its messages are
   counted in ``messages_unverified``: no CRC covers them);
 * messages of a channel whose Channel record was lost are dropped (``messages_dropped``);
@@ -45,7 +45,7 @@ from mcap.writer import CompressionType, Writer
 
 from phri_data import __version__
 from phri_data.datasets.atomic import atomic_path
-from phri_data.datasets.mcap_io import (
+from phri_data.datasets.mcapfile.records import (
     MAGIC,
     Buffer,
     Inner,

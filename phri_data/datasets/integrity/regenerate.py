@@ -26,7 +26,7 @@ from typing import Any, Final
 import numpy as np
 import pyarrow as pa
 
-from phri_data.datasets.mcap_decode import DecodedSession
+from phri_data.datasets.mcapfile.decode import DecodedSession
 from phri_data.errors import DatasetError, PhriDataError
 
 FINAL_STATE_COLUMNS: Final = ("task_cost", "efficiency_cost", "regret")

@@ -33,12 +33,19 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from phri_data.datasets.atomic import is_temporary
-from phri_data.datasets.integrity import (
+from phri_data.datasets.integrity.checks import (
     BACKUP_DIR,
     ROW_TABLES,
     mcap_rel,
     session_of,
     steps_rel,
+)
+from phri_data.datasets.integrity.manifest_check import lenient_manifest
+from phri_data.datasets.integrity.verify_tables import (
+    check_corrections,
+    check_plans,
+    check_sessions,
+    check_steps,
 )
 from phri_data.datasets.manifest import (
     MANIFEST_NAME,
@@ -48,16 +55,9 @@ from phri_data.datasets.manifest import (
     dataset_path,
     scan_files,
 )
-from phri_data.datasets.manifest_check import lenient_manifest
-from phri_data.datasets.mcap_check import check_mcap
-from phri_data.datasets.mcap_io import Buffer
-from phri_data.datasets.mcap_recovery import RECOVERY_METADATA
-from phri_data.datasets.verify_tables import (
-    check_corrections,
-    check_plans,
-    check_sessions,
-    check_steps,
-)
+from phri_data.datasets.mcapfile.check import check_mcap
+from phri_data.datasets.mcapfile.records import Buffer
+from phri_data.datasets.mcapfile.recovery import RECOVERY_METADATA
 from phri_data.errors import DatasetError
 from phri_data.schema.topics import TOPICS
 

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from mcap.records import Attachment, Channel, Message, Metadata
 
-from phri_data.datasets.mcap_recovery import scan_mcap
+from phri_data.datasets.mcapfile.recovery import scan_mcap
 from phri_data.errors import DatasetError
 from phri_data.schema import cdr
 from phri_data.schema.records import (
