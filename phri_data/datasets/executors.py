@@ -104,15 +104,20 @@ class RayExecutor:
         started = False
         if not ray.is_initialized():
             address = os.environ.get("RAY_ADDRESS") or None
-            with single_threaded_blas():
-                ray.init(
-                    address=address,
-                    num_cpus=None if address else self.jobs,
-                    include_dashboard=False,
-                    log_to_driver=False,
-                    configure_logging=False,
-                    runtime_env={"env_vars": {n: os.environ.get(n, "1") for n in BLAS_VARS}},
-                )
+            where = f"the Ray cluster at RAY_ADDRESS={address}" if address else "a local Ray"
+            try:
+                with single_threaded_blas():
+                    ray.init(
+                        address=address,
+                        num_cpus=None if address else self.jobs,
+                        include_dashboard=False,
+                        log_to_driver=False,
+                        configure_logging=False,
+                        runtime_env={"env_vars": {n: os.environ.get(n, "1") for n in BLAS_VARS}},
+                    )
+            except (ConnectionError, RuntimeError, ValueError) as err:
+                first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+                raise ConfigError(f"--executor ray: cannot start or join {where}: {first}") from err
             started = True
         try:
             task = ray.remote(num_cpus=1)(fn)

@@ -4,7 +4,12 @@ cluster give byte-identical datasets and evaluations."""
 from __future__ import annotations
 
 import json
+import os
+import socket
+import subprocess
+import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -87,3 +92,57 @@ def test_ray_import_equals_process_bytes(tmp_path: Path, shared_datasets: Path) 
         )
         trees[executor] = _tree(out)
     assert trees["ray"] == trees["process"]
+
+
+CONFIG_SHORT = RecordConfig(
+    task="cup", learner="none", human="rational", sessions=2, seed=1, duration_s=1.0
+)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.mark.slow
+def test_ray_joins_the_cluster_at_ray_address(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A running cluster (`ray start --head`) is joined through RAY_ADDRESS, not replaced by a
+    local Ray, and the dataset is the same as the process executor's."""
+    pytest.importorskip("ray")
+    ray_cli = Path(sys.executable).with_name("ray")
+    port = _free_port()
+    env = {**os.environ, "RAY_AUTH_MODE": "disabled"}
+    start = [str(ray_cli), "start", "--head", "--port", str(port), "--num-cpus", "2"]
+    start += ["--include-dashboard", "false", "--disable-usage-stats"]
+    subprocess.run(start, env=env, check=True, capture_output=True, timeout=120)
+    try:
+        monkeypatch.setenv("RAY_AUTH_MODE", "disabled")
+        monkeypatch.setenv("RAY_ADDRESS", f"127.0.0.1:{port}")
+        import ray
+
+        real_init, addresses = ray.init, []
+
+        def spy(*args: Any, **kwargs: Any) -> Any:
+            addresses.append(kwargs.get("address"))
+            return real_init(*args, **kwargs)
+
+        monkeypatch.setattr(ray, "init", spy)
+        record_dataset([CONFIG_SHORT], tmp_path / "ray" / "ds", jobs=2, executor="ray")
+        assert addresses == [f"127.0.0.1:{port}"]
+        assert not ray.is_initialized()  # joined and left; the cluster keeps running
+        status = subprocess.run(
+            [str(ray_cli), "status", "--address", f"127.0.0.1:{port}"],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=False,
+        )
+        assert status.returncode == 0, status.stderr
+    finally:
+        subprocess.run([str(ray_cli), "stop", "--force"], env=env, capture_output=True, timeout=120)
+    record_dataset([CONFIG_SHORT], tmp_path / "process" / "ds", jobs=1, executor="process")
+    assert _tree(tmp_path / "ray" / "ds") == _tree(tmp_path / "process" / "ds")
