@@ -185,7 +185,8 @@ class FixedLayout:
 
     def decode(self, payloads: Sequence[bytes]) -> dict[str, NDArray[np.generic]] | None:
         """Inverse of `encode` for N payloads, or None when they are not all of this layout
-        (another size, or a constant byte — frame id, names — that differs from the template).
+        (another size, a constant byte — frame id, names — that differs from the template, or
+        stamps that differ within one message).
 
         Returns stamp slots as (N,) int64 ns (from the first offset) and f64 slots as
         (N, count), or (N, len(offsets), count) for grouped slots.
@@ -204,6 +205,11 @@ class FixedLayout:
         for name, slot in self.slots.items():
             if slot.kind == "stamp":
                 o = slot.offsets[0]
+                if any(
+                    not np.array_equal(rows[:, k : k + 8], rows[:, o : o + 8])
+                    for k in slot.offsets[1:]
+                ):
+                    return None  # one stamp per message: every header carries it
                 sec = rows[:, o : o + 4].copy().view("<i4")[:, 0].astype(np.int64)
                 nsec = rows[:, o + 4 : o + 8].copy().view("<u4")[:, 0].astype(np.int64)
                 out[name] = sec * NS_PER_S + nsec

@@ -206,38 +206,17 @@ def _frame(by_topic: dict[str, list[Message]], topic: str, where: str) -> str:
 def decode_fixed(
     layout: cdr.FixedLayout, payloads: Sequence[bytes], where: str
 ) -> dict[str, np.ndarray]:
-    """Slot values of N payloads of one fixed layout: "stamp" (N,) int64 ns, f64 slots (N, count)
-    or (N, len(offsets), count) when grouped. Every byte outside the slots must equal the
-    template (same names, frames and sizes); DatasetError naming the first bad message."""
-    n, size = len(payloads), layout.size
-    bad = next((i for i, d in enumerate(payloads) if len(d) != size), None)
-    if bad is not None:
+    """`cdr.FixedLayout.decode` of N payloads ("stamp" (N,) int64 ns, f64 slots (N, count) or
+    (N, len(offsets), count) when grouped), or DatasetError naming the first message that is
+    not of the layout (another size, names, frames or differing stamps)."""
+    decoded = layout.decode(payloads)
+    if decoded is None:
+        bad = next(i for i, p in enumerate(payloads) if layout.decode([p]) is None)
         raise DatasetError(
-            f"{where}: message {bad} has {len(payloads[bad])} bytes, the layout {size}"
+            f"{where}: message {bad} ({len(payloads[bad])} bytes) is not a "
+            f"{layout.schema_name} of the recorder's layout ({layout.size} bytes)"
         )
-    rows = np.frombuffer(b"".join(payloads), np.uint8).reshape(n, size)
-    fixed = np.ones(size, dtype=bool)
-    out: dict[str, np.ndarray] = {}
-    for name, slot in layout.slots.items():
-        width = 8 if slot.kind == "stamp" else 8 * slot.count
-        for off in slot.offsets:
-            fixed[off : off + width] = False
-        if slot.kind == "stamp":
-            off = slot.offsets[0]
-            sec = rows[:, off : off + 4].copy().view("<i4")[:, 0].astype(np.int64)
-            nsec = rows[:, off + 4 : off + 8].copy().view("<u4")[:, 0].astype(np.int64)
-            out[name] = sec * NS_PER_S + nsec
-            for other in slot.offsets[1:]:
-                if not np.array_equal(rows[:, other : other + 8], rows[:, off : off + 8]):
-                    raise DatasetError(f"{where}: stamps within a message differ")
-            continue
-        parts = [rows[:, o : o + width].copy().view("<f8") for o in slot.offsets]
-        out[name] = np.stack(parts, axis=1) if slot.grouped else parts[0]
-    template = np.frombuffer(layout.template, np.uint8)
-    mismatch = np.flatnonzero(~(rows[:, fixed] == template[fixed]).all(axis=1))
-    if mismatch.size:
-        raise DatasetError(f"{where}: message {int(mismatch[0])} does not match the layout")
-    return out
+    return decoded
 
 
 # --------------------------------------------------------------------------- low-rate topics
