@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import socket
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
-from typing import Any
 
 import pytest
 
@@ -106,43 +107,44 @@ def _free_port() -> int:
 
 
 @pytest.mark.slow
-def test_ray_joins_the_cluster_at_ray_address(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """A running cluster (`ray start --head`) is joined through RAY_ADDRESS, not replaced by a
-    local Ray, and the dataset is the same as the process executor's."""
+def test_ray_joins_the_cluster_at_ray_address(tmp_path: Path) -> None:
+    """`phri record --executor ray` joins a running cluster (`ray start --head`) through
+    RAY_ADDRESS instead of starting its own (the head logs a driver with the command's pid),
+    and the dataset equals the process executor's. A fresh process: Ray caches its
+    authentication mode per process."""
     pytest.importorskip("ray")
     ray_cli = Path(sys.executable).with_name("ray")
     port = _free_port()
-    env = {**os.environ, "RAY_AUTH_MODE": "disabled"}
+    temp = Path(tempfile.mkdtemp(prefix="ray", dir="/tmp"))  # short: Ray's socket paths
+    env = {**os.environ, "RAY_AUTH_MODE": "disabled", "RERUN_ANALYTICS": "0"}
     start = [str(ray_cli), "start", "--head", "--port", str(port), "--num-cpus", "2"]
-    start += ["--include-dashboard", "false", "--disable-usage-stats"]
+    start += ["--include-dashboard", "false", "--disable-usage-stats", "--temp-dir", str(temp)]
     subprocess.run(start, env=env, check=True, capture_output=True, timeout=120)
+    args = ["record", "--task", "cup", "--learner", "none", "--sessions", "2", "--seed", "1"]
+    args += ["--duration", "1", "--quiet", "--jobs", "2"]
     try:
-        monkeypatch.setenv("RAY_AUTH_MODE", "disabled")
-        monkeypatch.setenv("RAY_ADDRESS", f"127.0.0.1:{port}")
-        import ray
-
-        real_init, addresses = ray.init, []
-
-        def spy(*args: Any, **kwargs: Any) -> Any:
-            addresses.append(kwargs.get("address"))
-            return real_init(*args, **kwargs)
-
-        monkeypatch.setattr(ray, "init", spy)
-        record_dataset([CONFIG_SHORT], tmp_path / "ray" / "ds", jobs=2, executor="ray")
-        assert addresses == [f"127.0.0.1:{port}"]
-        assert not ray.is_initialized()  # joined and left; the cluster keeps running
-        status = subprocess.run(
-            [str(ray_cli), "status", "--address", f"127.0.0.1:{port}"],
-            env=env,
-            capture_output=True,
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "phri_data.cli.main",
+                *args,
+                "--executor",
+                "ray",
+                "--out",
+                str(tmp_path / "ray" / "ds"),
+            ],
+            env={**env, "RAY_ADDRESS": f"127.0.0.1:{port}"},
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
             text=True,
-            timeout=120,
-            check=False,
         )
-        assert status.returncode == 0, status.stderr
+        _, err = proc.communicate(timeout=300)
+        assert proc.returncode == 0, err
+        logs = temp / "session_latest" / "logs"
+        assert list(logs.glob(f"python-core-driver-*_{proc.pid}.log")), "it did not join"
     finally:
         subprocess.run([str(ray_cli), "stop", "--force"], env=env, capture_output=True, timeout=120)
+        shutil.rmtree(temp, ignore_errors=True)
     record_dataset([CONFIG_SHORT], tmp_path / "process" / "ds", jobs=1, executor="process")
     assert _tree(tmp_path / "ray" / "ds") == _tree(tmp_path / "process" / "ds")
