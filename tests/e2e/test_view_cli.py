@@ -248,3 +248,33 @@ def test_serve_binds_localhost_and_prints_url(dataset: Path) -> None:
     finally:
         os.killpg(proc.pid, 15)
         proc.wait(timeout=30)
+
+
+def test_imported_study_session_views(
+    shared_datasets: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A real CoRL 2017 session (imported) animates the twin and shows the study's torques as
+    forces at the EE and the weight the study robot learned."""
+    ds = tmp_path / "corl"
+    sid = "corl2017-p00-table-B1"
+    res = run_cli(
+        capsys,
+        "import",
+        "iact-corl2017",
+        str(shared_datasets / "iact_corl2017"),
+        "--out",
+        str(ds),
+        "--only",
+        sid,
+        "--quiet",
+    )
+    assert res.code == 0, res.err
+    rrd = tmp_path / "corl.rrd"
+    res = run_cli(capsys, "view", str(ds), "--save", str(rrd))  # one session: no --session
+    assert res.code == 0, res.err
+    assert rerun_cli("rrd", "verify", rrd).returncode == 0
+    rows = rrd_rows(rrd)
+    assert rows[("/tf", "Transform3D:quaternion")] > 0
+    assert rows[("/world/human/force", "Arrows3D:vectors")] > 0
+    assert rows[("/plots/theta/table/recorded", "Scalars:scalars")] >= 2
+    assert ("/world/scene/table", "Boxes3D:half_sizes") in rows
