@@ -1,10 +1,14 @@
-"""MCAP record plumbing below `SessionMcapWriter`: the pending chunk and the summary section.
+"""MCAP record plumbing below `SessionMcapWriter`: the file preamble, record templates, the
+pending chunk and the summary section.
 
-`PendingChunk` collects already-serialised Message records (as byte pieces) with their
-MessageIndex entries and time range; `encode` turns them into a zstd Chunk record followed by
-its MessageIndex records. `summary_section` builds everything after DataEnd: Schemas,
-Channels, Statistics, ChunkIndexes, AttachmentIndexes, MetadataIndexes, SummaryOffsets,
-Footer (with its CRC) and the closing magic (MCAP spec v0).
+`file_preamble` serialises everything before the first chunk (magic, Header, every Schema and
+Channel of `TOPICS`, Metadata "session", Attachment "config.json"). `RecordTemplate` is the
+Message record of one fixed-layout channel, patched column-wise. `PendingChunk` collects
+already-serialised Message records (as byte pieces) with their MessageIndex entries and time
+range; `encode` turns them into a zstd Chunk record followed by its MessageIndex records.
+`summary_section` builds everything after DataEnd: Schemas, Channels, Statistics,
+ChunkIndexes, AttachmentIndexes, MetadataIndexes, SummaryOffsets, Footer (with its CRC) and the
+closing magic (MCAP spec v0).
 """
 
 from __future__ import annotations
@@ -12,29 +16,118 @@ from __future__ import annotations
 import struct
 import zlib
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import zstandard
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import (
+    Attachment,
     AttachmentIndex,
     Channel,
     ChunkIndex,
     Footer,
+    Header,
     McapRecord,
+    Metadata,
     MetadataIndex,
     Schema,
     Statistics,
     SummaryOffset,
 )
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
+
+from phri_data.schema import cdr
+from phri_data.schema.ros2_types import SCHEMAS
+from phri_data.schema.topics import TOPICS, schema_names
 
 MAGIC = b"\x89MCAP0\r\n"
 CHUNK_TARGET_BYTES = 1 << 20
 """Uncompressed chunk size (1 MiB) at which a chunk is cut."""
 MESSAGE_HEAD = struct.Struct("<BQHIQQ")
 """Message record head: opcode, record length, channel, sequence, log time, publish time."""
+
+
+@dataclass(frozen=True)
+class Preamble:
+    """The bytes before the first chunk and the records the summary repeats or indexes."""
+
+    data: bytes
+    schemas: list[Schema]
+    channels: list[Channel]
+    metadata_index: MetadataIndex
+    attachment_index: AttachmentIndex
+
+
+def file_preamble(
+    channel_ids: Mapping[str, int], metadata: Mapping[str, str], config_json: bytes, library: str
+) -> Preamble:
+    """Magic, Header (profile ros2), Schemas, Channels (outside chunks, so a truncated file
+    still describes its channels), Metadata "session" and Attachment "config.json"."""
+    schemas = [
+        Schema(id=i + 1, name=n, encoding="ros2msg", data=SCHEMAS[n].encode())
+        for i, n in enumerate(schema_names())
+    ]
+    schema_id = {sc.name: sc.id for sc in schemas}
+    channels = [
+        Channel(
+            id=channel_ids[t.name],
+            topic=t.name,
+            message_encoding=t.message_encoding,
+            metadata={},
+            schema_id=schema_id[t.schema_name],
+        )
+        for t in TOPICS
+    ]
+    head = MAGIC + serialise(Header(profile="ros2", library=library), *schemas, *channels)
+    meta = serialise(Metadata(name="session", metadata=dict(metadata)))
+    att = Attachment(
+        create_time=0,
+        log_time=0,
+        name="config.json",
+        media_type="application/json",
+        data=config_json,
+    )
+    att_data = serialise(att)
+    return Preamble(
+        data=head + meta + att_data,
+        schemas=schemas,
+        channels=channels,
+        metadata_index=MetadataIndex(offset=len(head), length=len(meta), name="session"),
+        attachment_index=AttachmentIndex(
+            offset=len(head) + len(meta),
+            length=len(att_data),
+            log_time=0,
+            create_time=0,
+            data_size=len(att.data),
+            name=att.name,
+            media_type=att.media_type,
+        ),
+    )
+
+
+class RecordTemplate:
+    """Message records of one channel with a fixed-layout payload, at ``column`` of a row."""
+
+    def __init__(self, channel: int, layout: cdr.FixedLayout, column: int) -> None:
+        self.channel, self.layout, self.column = channel, layout, column
+        self.template = MESSAGE_HEAD.pack(Opcode.MESSAGE, 22 + layout.size, channel, 0, 0, 0)
+        self.template += layout.template
+
+    def patch(
+        self,
+        rows: NDArray[np.uint8],
+        seq0: int,
+        t_ns: NDArray[np.int64],
+        values: Mapping[str, ArrayLike],
+    ) -> None:
+        """Fill sequence (per-channel count), log/publish time (= t_ns) and the payload slots."""
+        c = self.column
+        rows[:, c + 11 : c + 15].view("<u4")[:, 0] = (seq0 + np.arange(len(rows))) & 0xFFFFFFFF
+        times = rows[:, c + 15 : c + 31].view("<u8")
+        times[:, 0] = times[:, 1] = t_ns
+        self.layout.patch(rows, c + MESSAGE_HEAD.size, values)
 
 
 class PendingChunk:

@@ -28,15 +28,10 @@ import numpy as np
 import zstandard
 from mcap.opcode import Opcode
 from mcap.records import (
-    Attachment,
     AttachmentIndex,
-    Channel,
     ChunkIndex,
     DataEnd,
-    Header,
-    Metadata,
     MetadataIndex,
-    Schema,
 )
 from numpy.typing import ArrayLike, NDArray
 
@@ -44,9 +39,10 @@ from phri_data import __version__
 from phri_data.errors import RecorderError, SchemaError
 from phri_data.recorders.mcap_chunks import (
     CHUNK_TARGET_BYTES,
-    MAGIC,
     MESSAGE_HEAD,
     PendingChunk,
+    RecordTemplate,
+    file_preamble,
     serialise,
     summary_section,
 )
@@ -59,8 +55,7 @@ from phri_data.schema.records import (
     ThetaRecord,
     check_arrays,
 )
-from phri_data.schema.ros2_types import SCHEMAS
-from phri_data.schema.topics import TOPICS, WORLD_FRAME, JointOrigin, schema_names
+from phri_data.schema.topics import TOPICS, WORLD_FRAME, JointOrigin
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -77,25 +72,6 @@ class JointQuaternionSource(Protocol):
 ZSTD_LEVEL = -3
 """zstd level of the chunks: ~970 MB/s on pHRI streams, 4 % larger than level 1 at twice its
 speed (level 1: ~500 MB/s, level 3: ~250 MB/s; measured on recorded sessions)."""
-
-
-class _RecordTemplate:
-    """Message records of one channel with a fixed-layout payload, at ``column`` of a row."""
-
-    def __init__(self, channel: int, layout: cdr.FixedLayout, column: int) -> None:
-        self.channel, self.layout, self.column = channel, layout, column
-        self.template = MESSAGE_HEAD.pack(Opcode.MESSAGE, 22 + layout.size, channel, 0, 0, 0)
-        self.template += layout.template
-
-    def patch(
-        self, rows: NDArray[np.uint8], seq0: int, t_ns: I64, values: Mapping[str, ArrayLike]
-    ) -> None:
-        """Fill sequence (per-channel count), log/publish time (= t_ns) and the payload slots."""
-        c = self.column
-        rows[:, c + 11 : c + 15].view("<u4")[:, 0] = (seq0 + np.arange(len(rows))) & 0xFFFFFFFF
-        times = rows[:, c + 15 : c + 31].view("<u8")
-        times[:, 0] = times[:, 1] = t_ns
-        self.layout.patch(rows, c + MESSAGE_HEAD.size, values)
 
 
 class SessionMcapWriter:
@@ -148,7 +124,7 @@ class SessionMcapWriter:
         self._chunk_indexes: list[ChunkIndex] = []
         self._meta_indexes: list[MetadataIndex] = []
         self._att_indexes: list[AttachmentIndex] = []
-        self._fixed_templates: dict[str, _RecordTemplate] = {}
+        self._fixed_templates: dict[str, RecordTemplate] = {}
         self._reset_pending()
         movable = [o for o in self.joint_origins if o.movable]
         if len(movable) != len(self.joint_names):
@@ -162,13 +138,13 @@ class SessionMcapWriter:
             cdr.wrench_stamped_layout(WORLD_FRAME),
             cdr.joint_state_layout(self.joint_names, fields=("effort",)),
         )
-        self._parts: list[_RecordTemplate] = []
+        self._parts: list[RecordTemplate] = []
         for name, layout in zip(_STEP_TOPICS, layouts, strict=True):
             column = sum(len(p.template) for p in self._parts)
-            self._parts.append(_RecordTemplate(self._channel[name], layout, column))
+            self._parts.append(RecordTemplate(self._channel[name], layout, column))
         self._row = np.frombuffer(b"".join(p.template for p in self._parts), np.uint8)
         tf_layout = cdr.tf_message_layout([(o.parent_link, o.child_link, o.xyz_m) for o in movable])
-        self._tf = _RecordTemplate(self._channel["/tf"], tf_layout, 0)
+        self._tf = RecordTemplate(self._channel["/tf"], tf_layout, 0)
         self._tf_row = np.frombuffer(self._tf.template, np.uint8)
 
     # ------------------------------------------------------------------ lifecycle
@@ -181,46 +157,11 @@ class SessionMcapWriter:
             self._f = open(self.path, "xb")  # noqa: SIM115 (closed by close())
         except OSError as err:
             raise RecorderError(f"cannot create session file {self.path}: {err}") from err
-        self._schemas = [
-            Schema(id=i + 1, name=n, encoding="ros2msg", data=SCHEMAS[n].encode())
-            for i, n in enumerate(schema_names())
-        ]
-        schema_id = {s.name: s.id for s in self._schemas}
-        self._channels = [
-            Channel(
-                id=self._channel[t.name],
-                topic=t.name,
-                message_encoding=t.message_encoding,
-                metadata={},
-                schema_id=schema_id[t.schema_name],
-            )
-            for t in TOPICS
-        ]
-        header = Header(profile="ros2", library=LIBRARY)
-        self._emit(MAGIC + serialise(header, *self._schemas, *self._channels))
-        meta = serialise(Metadata(name="session", metadata=self.metadata))
-        self._meta_indexes.append(MetadataIndex(offset=self._pos, length=len(meta), name="session"))
-        self._emit(meta)
-        att = Attachment(
-            create_time=0,
-            log_time=0,
-            name="config.json",
-            media_type="application/json",
-            data=self.config_json,
-        )
-        data = serialise(att)
-        self._att_indexes.append(
-            AttachmentIndex(
-                offset=self._pos,
-                length=len(data),
-                log_time=0,
-                create_time=0,
-                data_size=len(att.data),
-                name=att.name,
-                media_type=att.media_type,
-            )
-        )
-        self._emit(data)
+        pre = file_preamble(self._channel, self.metadata, self.config_json, LIBRARY)
+        self._schemas, self._channels = pre.schemas, pre.channels
+        self._meta_indexes.append(pre.metadata_index)
+        self._att_indexes.append(pre.attachment_index)
+        self._emit(pre.data)
         self._add_all(topics.static_messages(self.urdf, self.joint_origins))
         self.flush()
         return self
@@ -410,7 +351,7 @@ class SessionMcapWriter:
         self._check_time(ch, int(t[0]), int(t[-1]), topic_name)
         part = self._fixed_templates.get(topic_name)
         if part is None:
-            part = self._fixed_templates[topic_name] = _RecordTemplate(ch, layout, 0)
+            part = self._fixed_templates[topic_name] = RecordTemplate(ch, layout, 0)
         rows = np.empty((t.size, len(part.template)), np.uint8)
         rows[:] = np.frombuffer(part.template, np.uint8)
         part.patch(rows, self._count[ch], t, values)
