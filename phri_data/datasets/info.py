@@ -16,6 +16,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from phri_data.datasets.integrity.checks import open_checked
+from phri_data.datasets.sql import aligned_lines
 
 
 @dataclass(frozen=True)
@@ -98,10 +99,7 @@ def info_lines(info: DatasetInfo) -> list[str]:
     if info.groups:
         head = ("task", "learner", "human", "sessions", "duration_s")
         body = [(t, lr, h, str(n), f"{d:.1f}") for t, lr, h, n, d in info.groups]
-        widths = [max(len(r[i]) for r in (head, *body)) for i in range(len(head))]
-        lines.append("")
-        for r in (head, *body):
-            lines.append("  ".join(v.ljust(w) for v, w in zip(r, widths, strict=True)).rstrip())
+        lines += ["", *aligned_lines([head, *body])]
     return lines
 
 

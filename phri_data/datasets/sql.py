@@ -18,7 +18,7 @@ tables; `format_table` renders them as text.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
@@ -86,13 +86,21 @@ def format_table(table: pa.Table, limit: int = 100) -> str:
     names = table.column_names
     shown = table.slice(0, limit).to_pylist()
     cells = [[_cell(row[n]) for n in names] for row in shown]
+    head, *body = aligned_lines([names, *cells])
     widths = [max([len(n), *(len(r[i]) for r in cells)]) for i, n in enumerate(names)]
-    lines = ["  ".join(n.ljust(w) for n, w in zip(names, widths, strict=True)).rstrip()]
-    lines.append("  ".join("-" * w for w in widths))
-    lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in cells]
+    lines = [head, "  ".join("-" * w for w in widths), *body]
     more = table.num_rows - len(shown)
     lines.append(f"({table.num_rows} rows{f', first {limit} shown' if more > 0 else ''})")
     return "\n".join(lines)
+
+
+def aligned_lines(rows: Sequence[Sequence[Any]], *, right: bool = False) -> list[str]:
+    """Rows of cells (the first row is the header) as lines of columns two spaces apart, each
+    column as wide as its widest cell; left-aligned (trailing blanks cut) or right-aligned."""
+    text = [[str(c) for c in r] for r in rows]
+    widths = [max(len(r[i]) for r in text) for i in range(len(text[0]))] if text else []
+    pad = str.rjust if right else str.ljust
+    return ["  ".join(pad(c, w) for c, w in zip(r, widths, strict=True)).rstrip() for r in text]
 
 
 def csv_rows(table: pa.Table) -> Iterator[list[str]]:

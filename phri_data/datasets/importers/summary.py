@@ -1,9 +1,10 @@
 """The CoRL 2017 table of an imported dataset: effort, interaction time and cost per task for
 methods A (impedance only) and B (online learning), next to the paper's ratios (`phri demo`).
 
-Read with DuckDB from ``tables/sessions.parquet`` (columns of DESIGN.md §8; the method is the
-study's letter in ``human_params_json``). Reference sessions (the optimal demonstrations) give
-the ``optimal`` line's cost. The study's ratios A/B are `phri_data.evaluators.reference`'s.
+Read through the dataset's read-only DuckDB view ``sessions`` (`phri_data.datasets.sql`;
+columns of DESIGN.md §8; the method is the study's letter in ``human_params_json``). Reference
+sessions (the optimal demonstrations) give the ``optimal`` line's cost. The study's ratios A/B
+are `phri_data.evaluators.reference`'s.
 """
 
 from __future__ import annotations
@@ -12,9 +13,7 @@ import os
 from pathlib import Path
 from typing import Final
 
-import duckdb
-
-from phri_data.datasets.importers.csvlog import StudyLogError
+from phri_data.datasets.sql import aligned_lines, run_query
 from phri_data.evaluators.reference import STUDY_CITATION, STUDY_RATIOS
 
 CORL_TASKS: Final = ("cup", "table", "laptop")
@@ -29,7 +28,7 @@ SELECT task, coalesce(json_extract_string(human_params_json, '$.method'), learne
        round(avg(effort_abs_Nm), 1) AS effort_abs_Nm,
        round(avg(interaction_time_s), 2) AS interaction_s,
        round(avg(task_cost), 2) AS task_cost
-FROM read_parquet(?)
+FROM sessions
 WHERE task IN ('cup', 'table', 'laptop')
 GROUP BY task, method
 ORDER BY list_position(['cup', 'table', 'laptop'], any_value(task)), method
@@ -46,16 +45,10 @@ def default_corl_folder(cwd: Path | None = None) -> Path:
 
 def corl_table(dataset_dir: Path) -> str:
     """The per-task table (text) with the A/B ratios here and in the paper."""
-    table = dataset_dir / "tables" / "sessions.parquet"
-    if not table.is_file():
-        raise StudyLogError(f"{table}: missing (is {dataset_dir} an imported dataset?)")
-    with duckdb.connect() as con:
-        rel = con.execute(_SQL, [str(table)])
-        names = [d[0] for d in rel.description]
-        rows = rel.fetchall()
-    widths = [max(len(n), *(len(str(r[i])) for r in rows)) for i, n in enumerate(names)]
-    lines = ["  ".join(n.rjust(w) for n, w in zip(names, widths, strict=True))]
-    lines += ["  ".join(str(v).rjust(w) for v, w in zip(r, widths, strict=True)) for r in rows]
+    result = run_query(dataset_dir, _SQL)
+    names = result.column_names
+    rows = [tuple(r.values()) for r in result.to_pylist()]
+    lines = aligned_lines([names, *rows], right=True)
     means = {(r[0], r[1]): r for r in rows}
     lines += ["", f"ratio A / B (here vs {STUDY_CITATION}):"]
     for task in CORL_TASKS:
