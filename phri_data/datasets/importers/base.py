@@ -123,13 +123,15 @@ def scan_folder(
     pattern: re.Pattern[str],
     session_id: Any,
     extensions: Mapping[str, str],
+    task_names: Mapping[int, str],
 ) -> Discovery:
     """Find sessions in ``folder/<kind>/<kind><...>.<ext>`` for every kind.
 
     `pattern` parses the part of a file name between kind and extension (see
     `parse_session_name`); `session_id(key)` names a session; `extensions` gives each kind's
-    file extension (e.g. ".csv"). Files with another extension and hidden files are ignored;
-    a name that does not parse is a problem. Raises if no kind folder exists at all.
+    file extension (e.g. ".csv"); `task_names` maps the study's task numbers to task names.
+    Files with another extension and hidden files are ignored; a name that does not parse, or
+    names a task number outside `task_names`, is a problem. Raises if no kind folder exists.
     """
     if not folder.is_dir():
         raise StudyLogError(f"{folder}: study folder not found")
@@ -154,12 +156,21 @@ def scan_folder(
             except StudyLogError as err:
                 problems.append(str(err))
                 continue
+            if key.task not in task_names:
+                problems.append(f"{path}: study task {key.task} is not one of {sorted(task_names)}")
+                continue
             files.setdefault(key, {})[kind] = rel
     sessions = sorted(
         (SessionFiles(session_id(key), key, dict(sorted(f.items()))) for key, f in files.items()),
         key=lambda s: s.session_id,
     )
     return Discovery(sessions=tuple(sessions), problems=tuple(problems), ignored=tuple(ignored))
+
+
+def study_session_id(prefix: str, key: SessionKey, task_names: Mapping[int, str]) -> str:
+    """``<prefix>-p<PP>-<task>-<M><k>``, e.g. ``corl2017-p03-laptop-B2``."""
+    task = task_names.get(key.task, f"task{key.task}")
+    return f"{prefix}-p{key.participant:02d}-{task}-{key.method}{key.attempt}"
 
 
 def require_file(folder: Path, entry: SessionFiles, kind: str, expected: str) -> Path:

@@ -59,6 +59,7 @@ from phri_data.datasets.importers.base import (
     StudySession,
     require_file,
     scan_folder,
+    study_session_id,
     theta_history,
 )
 from phri_data.datasets.importers.csvlog import (
@@ -90,8 +91,7 @@ PLAN_DURATION_S: Final = 15.0
 
 def session_id(key: SessionKey) -> str:
     """``corl2017-p<PP>-<task>-<M><k>``, e.g. ``corl2017-p03-laptop-B2``."""
-    task = TASK_NAMES.get(key.task, f"task{key.task}")
-    return f"corl2017-p{key.participant:02d}-{task}-{key.method}{key.attempt}"
+    return study_session_id("corl2017", key, TASK_NAMES)
 
 
 class IactCorl2017:
@@ -105,15 +105,8 @@ class IactCorl2017:
     )
 
     def find_sessions(self, folder: Path) -> Discovery:
-        found = scan_folder(folder, KINDS, PATTERN, session_id, dict.fromkeys(KINDS, ".csv"))
-        problems = list(found.problems)
-        for entry in found.sessions:
-            if entry.key is not None and entry.key.task not in TASK_NAMES:
-                problems.append(
-                    f"{folder / next(iter(entry.files.values()))}: study task {entry.key.task} "
-                    f"is not one of {sorted(TASK_NAMES)}"
-                )
-        sessions = [s for s in found.sessions if s.key is not None and s.key.task in TASK_NAMES]
+        extensions = dict.fromkeys(KINDS, ".csv")
+        found = scan_folder(folder, KINDS, PATTERN, session_id, extensions, TASK_NAMES)
         references = [
             SessionFiles(f"corl2017-optimal-{name}", None, {"reference": f"task{t}.csv"})
             for t, name in REFERENCE_TASKS.items()
@@ -123,8 +116,8 @@ class IactCorl2017:
         if (folder / "jaco_dynamics.urdf").is_file():
             ignored.append("jaco_dynamics.urdf (the project's JACO2 twin is used)")
         return Discovery(
-            sessions=tuple(sorted([*sessions, *references], key=lambda s: s.session_id)),
-            problems=tuple(problems),
+            sessions=tuple(sorted([*found.sessions, *references], key=lambda s: s.session_id)),
+            problems=found.problems,
             ignored=tuple(ignored),
         )
 

@@ -51,6 +51,7 @@ from phri_data.datasets.importers.base import (
     StudySession,
     require_file,
     scan_folder,
+    study_session_id,
     theta_history,
 )
 from phri_data.datasets.importers.csvlog import (
@@ -82,8 +83,7 @@ PLAN_DURATION_S: Final = 15.0
 
 def session_id(key: SessionKey) -> str:
     """``hri2018-p<PP>-<task>-<M><k>``, e.g. ``hri2018-p10-table-B2``."""
-    task = TASK_NAMES.get(key.task, f"task{key.task}")
-    return f"hri2018-p{key.participant:02d}-{task}-{key.method}{key.attempt}"
+    return study_session_id("hri2018", key, TASK_NAMES)
 
 
 class IactHri2018:
@@ -97,19 +97,7 @@ class IactHri2018:
     )
 
     def find_sessions(self, folder: Path) -> Discovery:
-        found = scan_folder(folder, KINDS, PATTERN, session_id, EXTENSIONS)
-        problems = list(found.problems)
-        sessions = []
-        for entry in found.sessions:
-            if entry.key is not None and entry.key.task in TASK_NAMES:
-                sessions.append(entry)
-            else:
-                problems.append(
-                    f"{folder / next(iter(entry.files.values()))}: study task "
-                    f"{None if entry.key is None else entry.key.task} is not one of "
-                    f"{sorted(TASK_NAMES)}"
-                )
-        return Discovery(tuple(sessions), tuple(problems), found.ignored)
+        return scan_folder(folder, KINDS, PATTERN, session_id, EXTENSIONS, TASK_NAMES)
 
     def read_session(self, folder: Path, entry: SessionFiles) -> StudySession:
         key = entry.key
