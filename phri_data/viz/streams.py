@@ -240,13 +240,7 @@ def _joint_efforts(scan: McapScan, decoder: _GenericDecoder, topic: str) -> tupl
         efforts = np.asarray(decoded["effort"], dtype=np.float64)
         return times, efforts.reshape(len(messages), len(JOINT_NAMES))
     rows = decoder.decode(topic)
-    if not rows:
-        return np.zeros(0, np.int64), np.zeros((0, 7))
-    width = max(len(msg.effort) for _, msg in rows)
-    efforts = np.full((len(rows), width), np.nan)
-    for i, (_, msg) in enumerate(rows):
-        efforts[i, : len(msg.effort)] = msg.effort
-    return np.array([t for t, _ in rows], dtype=np.int64), efforts
+    return _times(rows), _ragged([msg.effort for _, msg in rows], len(JOINT_NAMES))
 
 
 def _paths(scan: McapScan, decoder: _GenericDecoder, topic: str) -> TimedPaths:
@@ -255,18 +249,26 @@ def _paths(scan: McapScan, decoder: _GenericDecoder, topic: str) -> TimedPaths:
         np.array([_xyz(p.pose.position) for p in msg.poses], dtype=np.float64).reshape(-1, 3)
         for _, msg in rows
     ]
-    return TimedPaths(np.array([t for t, _ in rows], dtype=np.int64), paths)
+    return TimedPaths(_times(rows), paths)
 
 
 def _theta(scan: McapScan, decoder: _GenericDecoder) -> tuple[I64, F64]:
     rows = decoder.decode("/learner/theta")
-    if not rows:
-        return np.zeros(0, np.int64), np.zeros((0, 0))
-    width = max(len(msg.data) for _, msg in rows)
-    theta = np.full((len(rows), width), np.nan)
-    for i, (_, msg) in enumerate(rows):
-        theta[i, : len(msg.data)] = msg.data
-    return np.array([t for t, _ in rows], dtype=np.int64), theta
+    return _times(rows), _ragged([msg.data for _, msg in rows], 0)
+
+
+def _times(rows: list[tuple[int, Any]]) -> I64:
+    return np.array([t for t, _ in rows], dtype=np.int64)
+
+
+def _ragged(values: list[Any], empty_width: int) -> F64:
+    """(K, max length) float64 of K sequences, NaN-padded; (0, empty_width) when K = 0."""
+    if not values:
+        return np.zeros((0, empty_width))
+    out = np.full((len(values), max(len(v) for v in values)), np.nan)
+    for i, v in enumerate(values):
+        out[i, : len(v)] = v
+    return out
 
 
 def _events(scan: McapScan, decoder: _GenericDecoder) -> list[tuple[int, dict[str, Any]]]:
