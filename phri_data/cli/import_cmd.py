@@ -40,10 +40,12 @@ def import_logs(
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
     from phri_data.cli.progress import progress_bar
+    from phri_data.datasets.executors import make_executor
     from phri_data.datasets.importers import IMPORTERS, REFERENCE
     from phri_data.datasets.importers.run import import_study
 
     factory = IMPORTERS.get(importer)
+    make_executor(executor, jobs)  # a bad --executor / --jobs fails before the progress bar
     patterns = [p.strip() for p in only.split(",") if p.strip()]
     with progress_bar(f"importing {importer}", enabled=not quiet) as callback:
         result = import_study(

@@ -81,6 +81,7 @@ def record(
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
     from phri_data.cli.progress import progress_bar
+    from phri_data.datasets.executors import make_executor
     from phri_data.recorders.config import RecordConfig
     from phri_data.recorders.record import record_dataset
 
@@ -98,6 +99,7 @@ def record(
         human_overrides=parse_human_params(human_param),
         learner_params=params,
     )
+    make_executor(executor, jobs)  # a bad --executor / --jobs fails before the progress bar
     with progress_bar(f"recording {task}/{learner}", enabled=not quiet) as callback:
         result = record_dataset(
             [config], out, jobs=jobs, executor=executor, overwrite=overwrite, progress=callback

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Final
 
 from phri_data.datasets.atomic import atomic_path
+from phri_data.datasets.integrity.checks import mcap_rel
 from phri_data.datasets.reader import open_dataset
 from phri_data.errors import ViewerError
 from phri_data.recorders.tables import check_session_id
@@ -54,7 +55,7 @@ def resolve_source(path: Path, session_id: str | None) -> SessionSource:
                 )
             session_id = ids[0]
         ds.session(session_id)
-        mcap = path / "sessions" / f"{check_session_id(session_id)}.mcap"
+        mcap = path / mcap_rel(session_id)
         if not mcap.is_file():
             raise ViewerError(f"{mcap}: session {session_id!r} has no MCAP file")
         return SessionSource(mcap, path)

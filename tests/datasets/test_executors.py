@@ -148,3 +148,22 @@ def test_ray_joins_the_cluster_at_ray_address(tmp_path: Path) -> None:
         shutil.rmtree(temp, ignore_errors=True)
     record_dataset([CONFIG_SHORT], tmp_path / "process" / "ds", jobs=1, executor="process")
     assert _tree(tmp_path / "ray" / "ds") == _tree(tmp_path / "process" / "ds")
+
+
+@pytest.mark.parametrize("command", ["record", "evaluate", "import"])
+def test_unknown_executor_is_one_line_before_any_work(
+    command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from phri_data.cli.main import main
+
+    out = tmp_path / "out"
+    args = {
+        "record": ["record", "--task", "cup", "--out", str(out)],
+        "evaluate": ["evaluate", str(tmp_path), "--out", str(out)],
+        "import": ["import", "iact-corl2017", str(tmp_path), "--out", str(out)],
+    }[command]
+    capsys.readouterr()
+    assert main([*args, "--executor", "dask", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unknown executor 'dask'; valid: process, ray" in err, err
+    assert not out.exists()
