@@ -21,6 +21,7 @@ def build_learner_context(task: Task, kinematics: ArmKinematics) -> LearnerConte
     grid = np.asarray(task.waypoint_times_s(), dtype=np.float64)
     start = np.asarray(task.start_q_rad, dtype=np.float64)
     goal = np.asarray(task.goal_q_rad, dtype=np.float64)
+    lower, upper = kinematics.lower_rad, kinematics.upper_rad
 
     def features(xi: Array) -> Array:
         return np.asarray(task.features(xi, kinematics), dtype=np.float64)
@@ -36,7 +37,10 @@ def build_learner_context(task: Task, kinematics: ArmKinematics) -> LearnerConte
                 return Trajectory(
                     np.vstack([q_start, goal]), np.array([t_start_s, t_start_s + HOLD_S])
                 )
-            times, q0 = np.concatenate([[t_start_s], later]), np.asarray(q_start, dtype=np.float64)
+            times = np.concatenate([[t_start_s], later])
+            # A hard push can drive a joint past its limit (MuJoCo's soft limits); the new plan
+            # starts at the nearest configuration inside the limits.
+            q0 = np.clip(np.asarray(q_start, dtype=np.float64), lower, upper)
         if len(times) == 2:
             return Trajectory(np.vstack([q0, goal]), times)
         init = None
