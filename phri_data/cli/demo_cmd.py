@@ -9,13 +9,15 @@ from pathlib import Path
 
 import typer
 
+from phri_data.datasets.executors import MAX_JOBS
 from phri_data.errors import ConfigError
+from phri_data.recorders.config import MAX_SESSIONS
 
 HELP = """Record a demo dataset, summarise it, and run the CoRL 2017 scientific check.
 
 Records cup, table and laptop sessions with none and map, prints effort per task and learner,
 and reproduces the direction of the CoRL 2017 results (map vs none, closed loop, 10 simulated
-participants per task, paired tests).
+participants per task, paired; effect sizes with 95 % CIs).
 
 When the CoRL 2017 study logs are present (--study-logs PATH, else $PHRI_SHARED_DATASETS/iact_corl2017 or ../shared/datasets/iact_corl2017), imports its cup, table and laptop sessions into DIR/study-logs and prints effort, interaction time and cost per task for methods A and B; otherwise says so and skips.
 
@@ -52,9 +54,11 @@ def prepare_demo_dir(out: Path) -> None:
 
 def demo(
     out: Path = typer.Option(Path("phri-demo"), help="Output folder."),
-    sessions: int = typer.Option(2, help="Sessions per task and learner in the demo dataset."),
-    seed: int = typer.Option(0, help="Base seed."),
-    jobs: int = typer.Option(2, help="Parallel sessions."),
+    sessions: int = typer.Option(
+        2, help=f"Sessions per task and learner in the demo dataset, 1 ≤ N ≤ {MAX_SESSIONS:,}."
+    ),
+    seed: int = typer.Option(0, help="Base seed, 0 ≤ S ≤ 2**63 - 1."),
+    jobs: int = typer.Option(2, help=f"Parallel sessions, 1 ≤ J ≤ {MAX_JOBS}."),
     check: bool = typer.Option(True, help="Run the CoRL 2017 scientific check (~2 min)."),
     study_logs: Path | None = typer.Option(
         None, help="The CoRL 2017 log folder (default: ../shared/datasets/iact_corl2017)."
@@ -62,18 +66,20 @@ def demo(
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
     from phri_data.cli.progress import progress_bar
+    from phri_data.datasets.executors import make_executor
     from phri_data.datasets.query import summarize_effort
     from phri_data.evaluators.scientific_check import run_scientific_check
     from phri_data.recorders.config import RecordConfig
     from phri_data.recorders.record import record_dataset
 
-    prepare_demo_dir(out)
-    dataset = out / "dataset"
-    configs = [
+    configs = [  # checks --sessions and --seed before anything is written
         RecordConfig(task=t, learner=lrn, human="rational", sessions=sessions, seed=seed)
         for t in DEMO_TASKS
         for lrn in DEMO_LEARNERS
     ]
+    make_executor("process", jobs)  # checks --jobs
+    prepare_demo_dir(out)
+    dataset = out / "dataset"
     typer.echo("phri demo: simulated sessions (MuJoCo JACO2 twin, rational human)")
     with progress_bar("recording demo", enabled=not quiet) as callback:
         result = record_dataset(configs, dataset, jobs=jobs, name="phri-demo", progress=callback)

@@ -109,6 +109,53 @@ def bootstrap_ci(
     return low, high
 
 
+def paired_ratio_ci(
+    baseline: Sequence[float] | Array,
+    values: Sequence[float] | Array,
+    *,
+    seed: int = BOOTSTRAP_SEED,
+    n_resamples: int = N_RESAMPLES,
+    confidence: float = CONFIDENCE,
+) -> tuple[float, float] | None:
+    """Bootstrap CI (BCa, pairs resampled together) of mean(baseline) / mean(values).
+
+    `baseline` and `values` are (n,) paired samples (element i of both from one session), e.g.
+    effort of ``none`` and of ``map``; the ratio is the study's effect-size form ("effort
+    none/map 2.7"). None for n < 2 or a non-finite bound; [r, r] when both are constant.
+    """
+    b = np.asarray(baseline, dtype=np.float64)
+    x = np.asarray(values, dtype=np.float64)
+    if b.shape != x.shape:
+        raise ValueError(f"paired samples differ in shape: {b.shape} vs {x.shape}")
+    if b.size < 2 or x.mean() == 0.0:
+        return None
+    if np.ptp(b) == 0.0 and np.ptp(x) == 0.0:
+        r = float(b[0] / x[0])
+        return (r, r) if math.isfinite(r) else None
+
+    def ratio(b_: Array, x_: Array, axis: int = -1) -> Array:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out: Array = b_.mean(axis=axis) / x_.mean(axis=axis)
+        return out
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = stats.bootstrap(
+            (b, x),
+            ratio,
+            paired=True,
+            n_resamples=n_resamples,
+            confidence_level=confidence,
+            method="BCa",
+            vectorized=True,
+            rng=np.random.default_rng(seed),
+        )
+    low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
+    if not (math.isfinite(low) and math.isfinite(high)):
+        return None
+    return low, high
+
+
 def describe(
     values: Sequence[float] | Array,
     *,
