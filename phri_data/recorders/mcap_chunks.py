@@ -142,12 +142,12 @@ class PendingChunk:
     def __bool__(self) -> bool:
         return bool(self.pieces)
 
-    def note_times(self, t_first: int, t_last: int) -> None:
-        """Widen the chunk's message time range."""
-        self.t_min, self.t_max = min(self.t_min, t_first), max(self.t_max, t_last)
-
     def index(self, channel: int, t_ns: NDArray[np.int64], offsets: NDArray[np.integer]) -> None:
-        """Index entries for records at ``size + offsets`` (bytes into the pending data)."""
+        """Index entries for records at ``size + offsets`` (bytes into the pending data), log
+        times ``t_ns``; widens the chunk's time range to cover exactly the indexed messages."""
+        if t_ns.size:
+            self.t_min = min(self.t_min, int(t_ns.min()))
+            self.t_max = max(self.t_max, int(t_ns.max()))
         entries = np.empty((t_ns.size, 2), dtype="<u8")
         entries[:, 0], entries[:, 1] = t_ns, self.size + offsets
         self._index.setdefault(channel, []).append(entries)

@@ -327,14 +327,14 @@ class SessionMcapWriter:
         self._pending = PendingChunk()
 
     def _check_time(self, channel: int, t_first: int, t_last: int, topic: str) -> None:
-        """Log times are >= 0 and non-decreasing per channel; tracks the chunk's time range."""
+        """Log times are >= 0 and non-decreasing per channel (the chunk's time range is kept by
+        `PendingChunk.index`, from the messages it actually holds)."""
         if t_first < self._last_t[channel] or t_first < 0:
             raise RecorderError(
                 f"{self.path}: {topic} message at t_ns={t_first} is negative or earlier than "
                 f"the last one written (t_ns={self._last_t[channel]})"
             )
         self._last_t[channel] = t_last
-        self._pending.note_times(t_first, t_last)
 
     def _index_add(self, channel: int, t_ns: I64, offsets: NDArray[np.integer]) -> None:
         self._pending.index(channel, t_ns, offsets)

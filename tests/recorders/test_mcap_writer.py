@@ -327,6 +327,7 @@ def check_message_indexes(path: Path) -> None:
         )
         assert isinstance(chunk, Chunk)
         raw = zstandard.decompress(chunk.data, chunk.uncompressed_size)
+        chunk_times = []
         for channel_id, offset in ci.message_index_offsets.items():
             assert data[offset] == 0x07  # MessageIndex
             index = next(StreamReader(io.BytesIO(data[offset:]), skip_magic=True).records)
@@ -334,7 +335,11 @@ def check_message_indexes(path: Path) -> None:
             for log_time, rec_offset in index.records:
                 opcode, _, ch, _, t = struct.unpack_from("<BQHIQ", raw, rec_offset)
                 assert (opcode, ch, t) == (0x05, channel_id, log_time)
+                chunk_times.append(t)
                 n_checked += 1
+        span = (min(chunk_times), max(chunk_times))  # exactly the chunk's messages (Foxglove)
+        assert (ci.message_start_time, ci.message_end_time) == span, ci.chunk_start_offset
+        assert (chunk.message_start_time, chunk.message_end_time) == span
     assert summary.statistics is not None and n_checked == summary.statistics.message_count
 
 
