@@ -4,11 +4,13 @@ In order:
 
 1. Leftover temporary files of interrupted writes are moved into the backup folder.
 2. Session MCAPs (``sessions/*.mcap``) that fail `check_mcap` (truncated by a crash, a corrupt
-   chunk) are rebuilt by `recover_mcap` into valid indexed files holding every readable message
-   (an unlisted one holding no readable message at all, e.g. 0 bytes, is moved to the backup).
-   A recovered file misses data, so it never counts as a complete session: a crashed recording
-   stays out of ``dataset.json`` (its recovered MCAP stays readable in ``sessions/``), while a
-   listed session keeps its (intact) tables.
+   chunk, chunk times or message indexes that disagree with the messages) are rebuilt by
+   `recover_mcap` into valid indexed files holding every readable message (an unlisted one
+   holding no readable message at all, e.g. 0 bytes, is moved to the backup). A file rebuilt
+   without loss (every message read and verified) stays complete; one that lost data never
+   counts as a complete session: a crashed recording stays out of ``dataset.json`` (its
+   recovered MCAP stays readable in ``sessions/``), while a listed session keeps its (intact)
+   tables.
 3. The session set: the manifest's sessions, plus every unlisted intact MCAP that ends with a
    ``session_end`` event (a recorder killed after a session finished but before it was listed).
 4. Steps tables that are missing, unreadable, invalid (NaN, wrong rows, ...), changed since the
@@ -54,7 +56,7 @@ from phri_data.datasets.manifest import (
     sha256_file,
 )
 from phri_data.datasets.mcapfile.check import check_mcap
-from phri_data.datasets.mcapfile.recovery import RECOVERY_METADATA, recover_mcap
+from phri_data.datasets.mcapfile.recovery import lost_data, recover_mcap
 from phri_data.errors import DatasetError
 from phri_data.recorders.tables import write_parquet
 from phri_data.schema.records import FORMAT_VERSION
@@ -131,7 +133,7 @@ def _fix_mcaps(s: RepairState) -> None:
             continue
         check = check_mcap(path.read_bytes(), rel, EXPECTED_TOPICS, profile="ros2")
         if check.ok:
-            s.complete[sid] = RECOVERY_METADATA not in check.metadata
+            s.complete[sid] = not lost_data(check.metadata)
             entry = s.manifest.files.get(rel)
             if entry is not None and sha256_file(path) != entry.sha256:
                 s.changed_mcaps.add(sid)
@@ -156,6 +158,7 @@ def _fix_mcaps(s: RepairState) -> None:
             f"in {rep.chunks_recovered} chunks{lost}",
         )
         s.validated.add(rel)
+        s.complete[sid] = rep.lossless  # e.g. only its chunk times or indexes were wrong
 
 
 def _choose_sessions(s: RepairState) -> None:

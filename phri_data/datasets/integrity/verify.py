@@ -3,9 +3,10 @@
 1. ``dataset.json``, entry by entry (`lenient_manifest`): format version, paths (no ``..``, no
    absolute paths, no symlink out of the dataset), checksums, session ids.
 2. Every listed file: present, the listed size and sha256; then its content:
-   MCAPs with `check_mcap` (summary, chunk CRCs, message indexes, the DESIGN.md §9 topics and
-   schema names, profile ``ros2``, the ``session`` Metadata naming the file's session, the
-   ``config.json`` attachment); Parquet tables with `verify_tables`.
+   MCAPs with `check_mcap` (summary, chunk CRCs, every chunk's start and end time and every
+   message index entry against the messages inside, the DESIGN.md §9 topics and schema names,
+   profile ``ros2``, the ``session`` Metadata naming the file's session, the ``config.json``
+   attachment); Parquet tables with `verify_tables`.
 3. The tables against the manifest and each other: one sessions row per listed session, each
    session's MCAP and steps table listed, ``n_steps`` = steps rows = /joint_states messages,
    corrections per session = ``n_corrections``.
@@ -57,7 +58,7 @@ from phri_data.datasets.manifest import (
 )
 from phri_data.datasets.mcapfile.check import check_mcap
 from phri_data.datasets.mcapfile.records import Buffer
-from phri_data.datasets.mcapfile.recovery import RECOVERY_METADATA
+from phri_data.datasets.mcapfile.recovery import lost_data
 from phri_data.errors import DatasetError
 from phri_data.schema.topics import TOPICS
 
@@ -226,7 +227,7 @@ def _check_session_mcap(buf: Buffer, rel: str, sid: str | None, res: _Result) ->
     check = check_mcap(buf, rel, EXPECTED_TOPICS, profile="ros2")
     res.problems += check.problems
     res.facts["joint_states"] = check.message_counts.get("/joint_states")
-    res.facts["recovered"] = RECOVERY_METADATA in check.metadata
+    res.facts["recovered"] = lost_data(check.metadata)  # rebuilt, and some data was lost
     if not check.has_summary:
         return
     session = check.metadata.get("session")

@@ -18,16 +18,18 @@ left it, and writes every message it can still read into ``dst`` with the ``mcap
 
 Messages keep their order, channel, sequence number, log and publish times and payload bytes.
 ``dst`` also gets a Metadata record ``mcap_recovery`` describing the rebuild (source name, bytes
-read, chunks kept and lost), so a recovered file says so. ``dst`` is written atomically (temp
-name, fsync, rename) and ``src`` is only read. Independent of the phri-data dataset layout: the
-viewer uses it on any truncated MCAP.
+read, chunks kept and lost, and ``lossless``: "true" when the source's data section was read to
+its end with nothing damaged or dropped, e.g. a file whose only fault was its chunk times or
+indexes), so a recovered file says so and `lost_data` tells whether it is complete. ``dst`` is
+written atomically (temp name, fsync, rename) and ``src`` is only read. Independent of the
+phri-data dataset layout: the viewer uses it on any truncated MCAP.
 """
 
 from __future__ import annotations
 
 import mmap
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -85,6 +87,18 @@ class RecoveryReport:
     source_complete: bool
     """The source ended with DataEnd/summary and nothing in it was damaged."""
     problems: tuple[str, ...] = ()
+
+    @property
+    def lossless(self) -> bool:
+        """Every message of the source was read, verified and written (nothing was lost)."""
+        return self.source_complete and not self.messages_dropped and not self.messages_unverified
+
+
+def lost_data(metadata: Mapping[str, Mapping[str, str]]) -> bool:
+    """True when an MCAP's Metadata records (name -> key -> value) say that `recover_mcap`
+    rebuilt it from a source that lost data (files without the ``lossless`` key count as lossy)."""
+    recovery = metadata.get(RECOVERY_METADATA)
+    return recovery is not None and recovery.get("lossless") != "true"
 
 
 @dataclass
@@ -271,6 +285,11 @@ def _tail(buf: Buffer, pos: int, where: str, scan: _Scan) -> None:
         scan.bytes_read = len(buf)
 
 
+def _lossless(scan: _Scan, dropped: int) -> bool:
+    """The scan read the whole data section and nothing in it was damaged or dropped."""
+    return scan.reached_end and not scan.problems and not scan.unverified and not dropped
+
+
 def _write(scan: _Scan, source: Path, dest: Path, size: int) -> tuple[int, int]:
     """Write the scanned records to ``dest``; returns (messages written, messages dropped)."""
     header = scan.header
@@ -315,6 +334,7 @@ def _write(scan: _Scan, source: Path, dest: Path, size: int) -> tuple[int, int]:
                 "chunks_corrupt": str(scan.chunks_bad),
                 "messages": str(written),
                 "messages_unverified": str(scan.unverified),
+                "lossless": str(_lossless(scan, dropped)).lower(),
                 "recovered_by": f"phri-data {__version__}",
             },
         )
