@@ -264,7 +264,7 @@ def _check_chunk(buf: Buffer, where: str, offset: int, ci: ChunkIndex) -> _Chunk
         found = _index_against_records(data, where, label, entries, chans)
         found.problems[:0] = problems
     problem = _time_problem(
-        found.span or (0, 0),
+        found.span,
         (ci.message_start_time, ci.message_end_time),
         (chunk.message_start_time, chunk.message_end_time),
     )
@@ -369,10 +369,12 @@ def _index_against_records(
 
 
 def _time_problem(
-    actual: tuple[int, int], index: tuple[int, int], record: tuple[int, int]
+    span: tuple[int, int] | None, index: tuple[int, int], record: tuple[int, int]
 ) -> str | None:
     """What is wrong with a chunk's (message_start_time, message_end_time) in its ChunkIndex
-    and Chunk record, given the (first, last) log time of its messages ((0, 0): none); ns."""
+    and Chunk record, given the (first, last) log time of its messages (None: no message, when
+    the MCAP spec wants both times 0); ns."""
+    actual = span or (0, 0)
     said = {"ChunkIndex": index, "Chunk record": record}
     wrong = {who: times for who, times in said.items() if times != actual}
     if not wrong:
@@ -389,7 +391,7 @@ def _time_problem(
         ]
         verb = "say" if " and " in who else "says"
         parts.append(f"{who} {verb} {' and '.join(fields)}")
-    what = f"log times {actual[0]}..{actual[1]} ns" if actual != (0, 0) else "no message"
+    what = f"log times {actual[0]}..{actual[1]} ns" if span else "no message"
     return f"{'; '.join(parts)}, but the chunk holds {what}"
 
 
