@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
-import subprocess
 from pathlib import Path
 
 import typer
@@ -16,6 +14,10 @@ PATH is a session .mcap file or a dataset folder (then --session picks the sessi
 
 By default the native viewer is spawned; --save writes an .rrd instead (open it later with `rerun FILE.rrd`); --serve hosts the web viewer on 127.0.0.1 and prints its URL.
 
+Without --save the recording goes to a private temporary folder (mode 0700, one per run) that is removed when the command exits; the native viewer reads it from its standard input, so it keeps the data.
+
+--serve prints the URL only once both ports accept connections and belong to the server it started. A busy port is one line naming the port and exit status 2 (port 0 picks a free port). Ctrl-C stops the server (exit status 0), SIGTERM and SIGHUP too (exit status 143 and 129); each is forwarded to the server's whole process group, and no rerun process outlives the command.
+
 Example:
 
   phri record --task cup --learner map --sessions 1 --out runs/cup
@@ -23,6 +25,8 @@ Example:
   phri evaluate runs/cup --learners map,map-onefeat,qmdp,none --out runs/cup-eval
 
   phri view runs/cup --session cup-map-rational-s0-0000 --evaluation runs/cup-eval --save cup.rrd
+
+  phri view runs/cup --session cup-map-rational-s0-0000 --serve --web-port 0 --grpc-port 0
 """  # noqa: E501
 
 
@@ -35,25 +39,39 @@ def view(
     save: Path | None = typer.Option(None, help="Write the recording to this .rrd file."),
     serve: bool = typer.Option(False, help="Serve the web viewer (127.0.0.1) and print its URL."),
     bind: str = typer.Option("127.0.0.1", help="Address --serve binds to."),
-    web_port: int = typer.Option(9090, help="HTTP port of the web viewer (--serve)."),
-    grpc_port: int = typer.Option(9876, help="gRPC port the web viewer reads from (--serve)."),
+    web_port: int = typer.Option(
+        9090, help="HTTP port of the web viewer (--serve); 0 picks a free port."
+    ),
+    grpc_port: int = typer.Option(
+        9876, help="gRPC port the web viewer reads from (--serve); 0 picks a free port."
+    ),
 ) -> None:
+    from phri_data.viz import serve as server
     from phri_data.viz import view as viewer
 
-    result, source = viewer.view(path, session, evaluation, save)
-    if result.recovery is not None:
-        typer.echo(f"{source.mcap_path}: damaged MCAP, {result.recovery}")
-    learners = ", ".join(result.learners) or "none"
-    typer.echo(f"session {result.session_id}: θ̂ series: {learners}")
-    if save is not None:
-        typer.echo(f"wrote {result.rrd_path} (open it with `rerun {result.rrd_path}`)")
-    if serve:
-        command = viewer.serve_command(result.rrd_path, bind, web_port, grpc_port)
-        typer.echo(f"serving the web viewer at {viewer.web_url(bind, web_port, grpc_port)}")
-        typer.echo("press Ctrl-C to stop")
-        with contextlib.suppress(KeyboardInterrupt):
-            subprocess.run(command, check=False)
-        return
-    if save is None:
-        viewer.spawn_viewer(result.rrd_path)
-        typer.echo(f"opened {result.rrd_path} in the Rerun viewer")
+    with server.stopping_on_signals() as guard:
+        try:
+            # ports first: a busy one fails before the recording is built
+            endpoint = server.resolve_endpoint(bind, web_port, grpc_port) if serve else None
+            with viewer.private_folder() as scratch:  # removed on every way out
+                result, source = viewer.view(path, session, evaluation, save, scratch)
+                if result.recovery is not None:
+                    typer.echo(f"{source.mcap_path}: damaged MCAP, {result.recovery}")
+                learners = ", ".join(result.learners) or "none"
+                typer.echo(f"session {result.session_id}: θ̂ series: {learners}")
+                if save is not None:
+                    typer.echo(f"wrote {result.rrd_path} (open it with `rerun {result.rrd_path}`)")
+                if endpoint is not None:
+                    command = server.serve_command(viewer.rerun_cli(), result.rrd_path, endpoint)
+                    server.serve(command, endpoint, guard, _announce)
+                elif save is None:
+                    viewer.spawn_viewer(result.rrd_path)
+                    typer.echo(f"opened session {result.session_id} in the Rerun viewer")
+        except server.Stopped as stop:
+            typer.echo(f"phri: stopped by {stop}", err=True)
+            raise typer.Exit(stop.exit_status) from None
+
+
+def _announce(url: str) -> None:
+    typer.echo(f"serving the web viewer at {url}")
+    typer.echo("press Ctrl-C to stop")

@@ -3,21 +3,28 @@ viewer.
 
 * ``PATH`` is a session MCAP, or a dataset folder plus ``--session ID`` (optional when the
   dataset holds exactly one session).
-* Without ``--save``/``--serve`` the native viewer is spawned on the recording (written to
-  ``<tmp>/phri-view/<session>.rrd``); on Linux without ``DISPLAY``/``WAYLAND_DISPLAY`` that is
+* Without ``--save`` the recording is written to a private temporary folder
+  (`private_folder`: ``tempfile.mkdtemp``, mode 0700, one per run) that is removed when the
+  command exits.
+* Without ``--save``/``--serve`` the native viewer is spawned (detached) and reads the
+  recording from its standard input, an open descriptor of the file: the viewer keeps the data
+  after the folder is removed. On Linux without ``DISPLAY``/``WAYLAND_DISPLAY`` that is
   refused with a hint to use ``--save``.
 * ``--serve`` hosts the web viewer and its gRPC server with the ``rerun`` CLI bound to
-  127.0.0.1 only (``--bind`` says otherwise), prints the URL and serves until Ctrl-C.
+  127.0.0.1 only (``--bind`` says otherwise) and prints the URL once both listen; see
+  `phri_data.viz.serve` for ports, signals and clean-up.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import shutil
 import subprocess
 import sys
 import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Final
@@ -26,7 +33,6 @@ from phri_data.datasets.atomic import atomic_path
 from phri_data.datasets.integrity.checks import mcap_rel
 from phri_data.datasets.reader import open_dataset
 from phri_data.errors import ViewerError
-from phri_data.recorders.tables import check_session_id
 from phri_data.viz.recording import RrdResult, build_rrd
 
 LOCALHOST: Final = "127.0.0.1"
@@ -66,10 +72,14 @@ def resolve_source(path: Path, session_id: str | None) -> SessionSource:
     return SessionSource(path, None)
 
 
-def default_rrd_path(session_id: str) -> Path:
-    folder = Path(tempfile.gettempdir()) / "phri-view"
-    folder.mkdir(parents=True, exist_ok=True)
-    return folder / f"{check_session_id(session_id)}.rrd"
+@contextlib.contextmanager
+def private_folder() -> Iterator[Path]:
+    """A new folder only this user can read (``tempfile.mkdtemp``), removed on leaving."""
+    folder = Path(tempfile.mkdtemp(prefix="phri-view-"))
+    try:
+        yield folder
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 def has_display() -> bool:
@@ -89,56 +99,44 @@ def rerun_cli() -> str:
 
 
 def spawn_viewer(rrd: Path) -> None:
-    """Open ``rrd`` in the native Rerun viewer (detached)."""
+    """Open ``rrd`` in the native Rerun viewer (detached), which reads it from its standard
+    input: the file may be deleted as soon as this returns."""
     if not has_display():
         raise ViewerError(
             "no display found (DISPLAY and WAYLAND_DISPLAY are unset), so the Rerun viewer "
             "cannot open here; use --save out.rrd and open it with `rerun out.rrd` on a machine "
             "with a display, or --serve for the web viewer"
         )
-    subprocess.Popen(
-        [rerun_cli(), str(rrd)],
-        start_new_session=True,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-
-
-def serve_command(
-    rrd: Path,
-    bind: str = LOCALHOST,
-    web_port: int = DEFAULT_WEB_PORT,
-    grpc_port: int = DEFAULT_GRPC_PORT,
-) -> list[str]:
-    """The ``rerun`` command line that serves ``rrd`` to the web viewer on ``bind``."""
-    return [
-        rerun_cli(),
-        "--serve-web",
-        "--bind",
-        bind,
-        "--web-viewer-port",
-        str(web_port),
-        "--port",
-        str(grpc_port),
-        str(rrd),
-    ]
-
-
-def web_url(bind: str, web_port: int, grpc_port: int) -> str:
-    host = LOCALHOST if bind in ("0.0.0.0", "::") else bind
-    return f"http://{host}:{web_port}/?url=rerun%2Bhttp://{host}:{grpc_port}/proxy"
+    with rrd.open("rb") as data:  # the child holds its own descriptor of the file
+        subprocess.Popen(
+            [rerun_cli(), "-"],
+            start_new_session=True,
+            stdin=data,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
 
 
 def view(
-    path: Path, session_id: str | None, evaluation: Path | None, save: Path | None
+    path: Path,
+    session_id: str | None,
+    evaluation: Path | None,
+    save: Path | None,
+    scratch: Path | None = None,
 ) -> tuple[RrdResult, SessionSource]:
-    """Build the recording of the session at ``path``; to ``save`` or to `default_rrd_path`."""
+    """Build the recording of the session at ``path``; to ``save``, else to
+    ``scratch/recording.rrd`` (a `private_folder`; one of the two is required)."""
     source = resolve_source(path, session_id)
     if evaluation is not None and not evaluation.is_dir():
         raise ViewerError(f"{evaluation}: --evaluation must be a `phri evaluate` output folder")
     if save is not None and save.suffix != ".rrd":
         raise ViewerError(f"{save}: --save must name an .rrd file")
-    target = save or default_rrd_path(source.mcap_path.stem)
+    if save is not None:
+        target = save
+    elif scratch is not None:
+        target = scratch / "recording.rrd"  # a private folder per run: any fixed name will do
+    else:
+        raise ValueError("view() needs save or scratch")
     with atomic_path(target, make_parents=True) as tmp:
         result = build_rrd(source.mcap_path, tmp, evaluation)
     return dataclasses.replace(result, rrd_path=target), source
