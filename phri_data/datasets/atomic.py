@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Final
 
 from phri_data.errors import DatasetError
+from phri_data.faults import NO_FAULTS, Faults, Stage
 
 _TMP_RE: Final = re.compile(r"\.tmp-\d+$")
 
@@ -45,14 +46,17 @@ def fsync_dir(directory: Path) -> None:
 
 
 @contextmanager
-def atomic_path(path: str | os.PathLike[str], make_parents: bool = False) -> Iterator[Path]:
+def atomic_path(
+    path: str | os.PathLike[str], make_parents: bool = False, faults: Faults = NO_FAULTS
+) -> Iterator[Path]:
     """Yield a temporary path to write ``path`` through; commit it atomically on success.
 
     The body creates the temporary file by any means (``pyarrow.parquet.write_table``,
     ``open``, ...). Afterwards it is fsynced and renamed onto ``path`` and the directory is
     fsynced. If the body raises, the temporary file is deleted and the exception propagates.
     Raises DatasetError (naming the file) when the directory is missing (and not
-    ``make_parents``) or the commit fails.
+    ``make_parents``) or the commit fails. ``faults``: the stages ``tmp-written``,
+    ``before-rename`` and ``after-rename`` (`phri_data.faults`).
     """
     dest = Path(path)
     if make_parents and not dest.parent.is_dir():
@@ -67,10 +71,13 @@ def atomic_path(path: str | os.PathLike[str], make_parents: bool = False) -> Ite
         yield tmp
         if not tmp.is_file():
             raise DatasetError(f"{dest}: nothing was written to {tmp.name}")
+        faults.reach(Stage.TMP_WRITTEN, dest)
         with tmp.open("rb+") as f:
             f.flush()
             os.fsync(f.fileno())
+        faults.reach(Stage.BEFORE_RENAME, dest)
         os.replace(tmp, dest)
+        faults.reach(Stage.AFTER_RENAME, dest)
     except OSError as err:
         raise DatasetError(f"{dest}: atomic write failed: {err}") from err
     finally:
@@ -78,8 +85,10 @@ def atomic_path(path: str | os.PathLike[str], make_parents: bool = False) -> Ite
     fsync_dir(dest.parent)
 
 
-def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
+def atomic_write_bytes(
+    path: str | os.PathLike[str], data: bytes, faults: Faults = NO_FAULTS
+) -> Path:
     """Write ``data`` to ``path`` atomically (see `atomic_path`); returns the path."""
-    with atomic_path(path) as tmp, tmp.open("wb") as f:
+    with atomic_path(path, faults=faults) as tmp, tmp.open("wb") as f:
         f.write(data)
     return Path(path)

@@ -27,6 +27,7 @@ from typing import Any, Final
 from phri_data import __version__
 from phri_data.datasets.atomic import atomic_write_bytes, is_temporary
 from phri_data.errors import DatasetError
+from phri_data.faults import NO_FAULTS, Faults, Stage
 from phri_data.schema.records import FORMAT_VERSION
 
 MANIFEST_NAME: Final = "dataset.json"
@@ -129,13 +130,17 @@ def write_manifest(
     generator: Mapping[str, Any],
     sessions: Sequence[str],
     files: Iterable[str] | Mapping[str, str] | None = None,
+    faults: Faults = NO_FAULTS,
 ) -> Manifest:
     """Write ``dataset.json`` atomically, listing ``files`` (default: `scan_files`).
 
     ``files`` may map paths to sha256 hex digests already computed (e.g. by the worker that
     wrote the file); other files are hashed here. Sizes are always read from disk.
+    ``faults``: the stages ``before-manifest`` and ``after-manifest`` (`phri_data.faults`),
+    and those of `atomic_write_bytes`.
     """
     root = Path(dataset_dir)
+    faults.reach(Stage.BEFORE_MANIFEST, root / MANIFEST_NAME)
     known = dict(files) if isinstance(files, Mapping) else {}
     rels = scan_files(root) if files is None else sorted(files)
     entries = {}
@@ -155,7 +160,8 @@ def write_manifest(
         text = json.dumps(manifest.to_json(), sort_keys=True, indent=2, allow_nan=False)
     except (TypeError, ValueError) as err:
         raise DatasetError(f"{root / MANIFEST_NAME}: generator config is not JSON: {err}") from err
-    atomic_write_bytes(root / MANIFEST_NAME, (text + "\n").encode("utf-8"))
+    atomic_write_bytes(root / MANIFEST_NAME, (text + "\n").encode("utf-8"), faults)
+    faults.reach(Stage.AFTER_MANIFEST, root / MANIFEST_NAME)
     return manifest
 
 

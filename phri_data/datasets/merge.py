@@ -32,10 +32,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
 
-from phri_data.datasets.atomic import temporary_path
+from phri_data.datasets.atomic import fsync_dir, temporary_path
 from phri_data.datasets.integrity.checks import CheckedDataset, mcap_rel, open_checked, steps_rel
 from phri_data.datasets.subset import Part, ProgressCallback, check_output_dir, write_subset
 from phri_data.errors import ConfigError, DatasetError
+from phri_data.faults import Faults, Stage
 
 SPLIT_KEYS: Final = ("task", "learner", "participant")
 _SAFE: Final = re.compile(r"[^A-Za-z0-9_.-]")
@@ -54,8 +55,11 @@ def merge_datasets(
     inputs: Sequence[str | os.PathLike[str]],
     out: str | os.PathLike[str],
     progress: ProgressCallback | None = None,
+    faults: Faults | None = None,
 ) -> SubsetResult:
-    """Merge the datasets ``inputs`` (in order) into the new dataset ``out``."""
+    """Merge the datasets ``inputs`` (in order) into the new dataset ``out``. ``faults``:
+    crash-test stages (`phri_data.faults`; default: from ``PHRI_FAULT``)."""
+    faults = Faults.from_env() if faults is None else faults
     paths, target = [Path(p) for p in inputs], Path(out)
     if len(paths) < 2:
         raise ConfigError("merge needs at least two datasets")
@@ -87,7 +91,9 @@ def merge_datasets(
             {"name": ds.manifest.name, "generator": dict(ds.manifest.generator)} for ds in checked
         ]
     }
-    write_subset(parts, target, name=target.name, generator=generator, progress=progress)
+    write_subset(
+        parts, target, name=target.name, generator=generator, progress=progress, faults=faults
+    )
     return SubsetResult(target, sum(len(p.sessions) for p in parts), tuple(notes))
 
 
@@ -96,8 +102,11 @@ def split_dataset(
     by: str,
     out: str | os.PathLike[str],
     progress: ProgressCallback | None = None,
+    faults: Faults | None = None,
 ) -> list[SubsetResult]:
-    """Split the dataset at ``root`` into ``out/<value>/``, one dataset per value of ``by``."""
+    """Split the dataset at ``root`` into ``out/<value>/``, one dataset per value of ``by``.
+    ``faults``: crash-test stages (`phri_data.faults`; default: from ``PHRI_FAULT``)."""
+    faults = Faults.from_env() if faults is None else faults
     if by not in SPLIT_KEYS:
         raise ConfigError(f"--by {by!r}: must be one of {', '.join(SPLIT_KEYS)}")
     source, target = Path(root), Path(out)
@@ -131,13 +140,19 @@ def split_dataset(
             }
             part = Part(ds, tuple(sids))
             name = f"{ds.manifest.name}-{by}-{folders[value]}"
-            write_subset([part], tmp / folders[value], name=name, generator=generator)
+            write_subset(
+                [part], tmp / folders[value], name=name, generator=generator, faults=faults
+            )
             results.append(SubsetResult(target / folders[value], len(sids)))
             if progress:
                 progress(len(results), len(groups))
+        fsync_dir(tmp)
+        faults.reach(Stage.BEFORE_RENAME, target)
         if target.is_dir():
             target.rmdir()
         os.replace(tmp, target)
+        faults.reach(Stage.AFTER_RENAME, target)
+        fsync_dir(target.parent)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

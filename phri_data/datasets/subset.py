@@ -32,6 +32,7 @@ from phri_data.datasets.integrity.checks import (
 )
 from phri_data.datasets.manifest import MANIFEST_NAME, FileEntry, write_manifest
 from phri_data.errors import ConfigError, DatasetError
+from phri_data.faults import NO_FAULTS, Faults, Stage
 from phri_data.recorders.tables import write_parquet
 
 ProgressCallback = Callable[[int, int], None]
@@ -63,8 +64,10 @@ def write_subset(
     name: str,
     generator: Mapping[str, Any],
     progress: ProgressCallback | None = None,
+    faults: Faults = NO_FAULTS,
 ) -> Path:
-    """Write the dataset of ``parts`` at ``out`` (module docstring); returns ``out``."""
+    """Write the dataset of ``parts`` at ``out`` (module docstring); returns ``out``.
+    ``faults``: crash-test stages (`phri_data.faults`)."""
     tmp = temporary_path(out)
     if tmp.exists():
         raise DatasetError(f"{tmp}: a temporary folder of this name exists; remove it first")
@@ -80,22 +83,28 @@ def write_subset(
                     entry = part.dataset.manifest.files.get(rel)
                     if entry is not None:
                         files[rel] = copy_verified(part.dataset.path(rel), tmp / rel, entry)
+                        faults.reach(Stage.FILE_COPIED, tmp / rel)
                     done += 1
                     if progress:
                         progress(done, total)
         for rel in ROW_TABLES.values():
             table = _filtered_table(parts, rel)
             if table is not None:
-                write_parquet(tmp / rel, table)
+                write_parquet(tmp / rel, table, faults)
                 files[rel] = _sha256(tmp / rel)
             done += 1
             if progress:
                 progress(done, total)
         sessions = [sid for part in parts for sid in part.sessions]
-        write_manifest(tmp, name=name, generator=generator, sessions=sessions, files=files)
+        write_manifest(
+            tmp, name=name, generator=generator, sessions=sessions, files=files, faults=faults
+        )
+        fsync_dir(tmp)
+        faults.reach(Stage.BEFORE_RENAME, out)
         if out.is_dir():
             out.rmdir()  # checked empty by check_output_dir
         os.replace(tmp, out)
+        faults.reach(Stage.AFTER_RENAME, out)
         fsync_dir(out.parent)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)

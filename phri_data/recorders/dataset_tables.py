@@ -6,6 +6,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from phri_data.faults import NO_FAULTS, Faults
 from phri_data.recorders.tables import (
     CORRECTIONS_SCHEMA,
     PLANS_SCHEMA,
@@ -37,9 +38,10 @@ def write_dataset_tables(
     sessions: Sequence[dict[str, Any]],
     corrections: Sequence[dict[str, Any]],
     plans: Sequence[dict[str, Any]],
+    faults: Faults = NO_FAULTS,
 ) -> list[str]:
     """Write the three tables; returns their dataset-relative paths."""
-    write_rows_table(dataset_dir / SESSIONS_TABLE, sessions, SESSIONS_SCHEMA)
-    write_rows_table(dataset_dir / CORRECTIONS_TABLE, corrections, CORRECTIONS_SCHEMA)
-    write_rows_table(dataset_dir / PLANS_TABLE, plans, PLANS_SCHEMA)
+    write_rows_table(dataset_dir / SESSIONS_TABLE, sessions, SESSIONS_SCHEMA, faults)
+    write_rows_table(dataset_dir / CORRECTIONS_TABLE, corrections, CORRECTIONS_SCHEMA, faults)
+    write_rows_table(dataset_dir / PLANS_TABLE, plans, PLANS_SCHEMA, faults)
     return [SESSIONS_TABLE, CORRECTIONS_TABLE, PLANS_TABLE]

@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from phri_data import __version__
 from phri_data.errors import RecorderError, SchemaError
+from phri_data.faults import NO_FAULTS, Faults, Stage
 from phri_data.recorders.mcap_chunks import (
     CHUNK_TARGET_BYTES,
     MESSAGE_HEAD,
@@ -83,6 +84,7 @@ class SessionMcapWriter:
     (attachment "config.json", application/json). /tf is written for the samples with
     ``t_ns % (tf_decimation * 1 ms) == 0``, rotations from ``kinematics`` unless `write_steps`
     is given them. The file must not exist (never overwritten); times are sim ns >= 0.
+    ``faults``: the stages ``mcap-chunk`` (each `flush`) and ``mcap-closed`` (`phri_data.faults`).
     """
 
     def __init__(
@@ -97,8 +99,10 @@ class SessionMcapWriter:
         tf_decimation: int = 10,
         kinematics: JointQuaternionSource | None = None,
         compression_level: int = ZSTD_LEVEL,
+        faults: Faults = NO_FAULTS,
     ) -> None:
         self.path = Path(path)
+        self._faults = faults
         if tf_decimation < 1:
             raise RecorderError(f"{self.path}: tf_decimation must be >= 1, got {tf_decimation}")
         self.urdf, self.joint_names = urdf, tuple(joint_names)
@@ -176,6 +180,7 @@ class SessionMcapWriter:
         """Write the pending chunk and its message indexes; flush the OS buffer (no fsync)."""
         self._cut_chunk()
         self._file().flush()
+        self._faults.reach(Stage.MCAP_CHUNK, self.path)
 
     def close(self) -> None:
         """Final chunk, DataEnd, summary, Footer and magic; fsync; close. Idempotent."""
@@ -189,6 +194,7 @@ class SessionMcapWriter:
         f.flush()
         os.fsync(f.fileno())
         f.close()
+        self._faults.reach(Stage.MCAP_CLOSED, self.path)
 
     @property
     def message_counts(self) -> dict[str, int]:

@@ -8,6 +8,7 @@ from typing import Any
 
 from phri_data.datasets.manifest import sha256_file
 from phri_data.errors import PhriDataError
+from phri_data.faults import NO_FAULTS, Faults
 from phri_data.recorders.config import SessionConfig
 from phri_data.recorders.dataset_tables import correction_rows, plan_rows
 from phri_data.recorders.tables import write_steps_table
@@ -29,8 +30,11 @@ class SessionOutcome:
     error: str = ""
 
 
-def record_session(config: SessionConfig, dataset_dir: Path) -> SessionOutcome:
-    """Simulate one session into `dataset_dir`; returns its summary rows and file hashes."""
+def record_session(
+    config: SessionConfig, dataset_dir: Path, faults: Faults = NO_FAULTS
+) -> SessionOutcome:
+    """Simulate one session into `dataset_dir`; returns its summary rows and file hashes.
+    ``faults``: the write stages of its MCAP and steps table (`phri_data.faults`)."""
     from phri_data.recorders.session import run_session
     from phri_data.recorders.summary import fill_correction_forces, session_summary
 
@@ -38,13 +42,13 @@ def record_session(config: SessionConfig, dataset_dir: Path) -> SessionOutcome:
     mcap_rel = f"sessions/{sid}.mcap"
     steps_rel = f"tables/steps/{sid}.parquet"
     try:
-        run = run_session(config, dataset_dir / mcap_rel)
+        run = run_session(config, dataset_dir / mcap_rel, faults)
         trace = run.trace
         if trace is None:
             raise PhriDataError(f"session {sid}: the loop produced no trace")
         fill_correction_forces(trace, run.steps)
         summary = session_summary(run.setup, trace, run.steps, run.q_final)
-        write_steps_table(dataset_dir / steps_rel, sid, run.steps)
+        write_steps_table(dataset_dir / steps_rel, sid, run.steps, faults)
     except PhriDataError as err:
         return SessionOutcome(session_id=sid, error=f"session {sid}: {err}")
     return SessionOutcome(

@@ -23,6 +23,7 @@ from typing import Any
 from phri_data.datasets.executors import make_executor
 from phri_data.datasets.manifest import sha256_file, write_manifest
 from phri_data.errors import ConfigError, RecorderError
+from phri_data.faults import Faults
 from phri_data.recorders.config import RecordConfig, SessionConfig
 from phri_data.recorders.dataset_tables import write_dataset_tables
 from phri_data.recorders.outcome import SessionOutcome, record_session
@@ -73,21 +74,24 @@ def record_dataset(
     overwrite: bool = False,
     name: str | None = None,
     progress: ProgressCallback | None = None,
+    faults: Faults | None = None,
 ) -> RecordResult:
     """Record every session of `configs` into the dataset `out_dir`, the sessions running on
-    `executor` (`phri_data.datasets.executors.EXECUTORS`) with `jobs` at a time."""
+    `executor` (`phri_data.datasets.executors.EXECUTORS`) with `jobs` at a time.
+    ``faults``: crash-test stages (`phri_data.faults`; default: from ``PHRI_FAULT``)."""
     runner = make_executor(executor, jobs)  # unknown name or bad jobs: fail before writing
+    faults = Faults.from_env() if faults is None else faults
     sessions = [s for c in configs for s in c.session_configs()]
     ids = [s.session_id for s in sessions]
     if len(set(ids)) != len(ids):
         raise ConfigError("duplicate session ids in the recording plan")
     _validate_names(sessions)
     prepare_output_dir(out_dir, overwrite)
-    committer = _Committer(out_dir, name or out_dir.name, [c.__dict__ for c in configs])
+    committer = _Committer(out_dir, name or out_dir.name, [c.__dict__ for c in configs], faults)
     total = len(sessions)
     if progress:
         progress(0, total)
-    tasks = [(cfg, out_dir) for cfg in sessions]
+    tasks = [(cfg, out_dir, faults) for cfg in sessions]
     for i, outcome in enumerate(runner.map_ordered(record_session_task, tasks)):
         committer.commit(outcome)
         if progress:
@@ -95,10 +99,10 @@ def record_dataset(
     return RecordResult(out_dir=out_dir, session_ids=ids, rows=committer.rows)
 
 
-def record_session_task(task: tuple[SessionConfig, Path]) -> SessionOutcome:
-    """One executor task: record ``task = (config, dataset_dir)``."""
-    config, dataset_dir = task
-    return record_session(config, dataset_dir)
+def record_session_task(task: tuple[SessionConfig, Path, Faults]) -> SessionOutcome:
+    """One executor task: record ``task = (config, dataset_dir, faults)``."""
+    config, dataset_dir, faults = task
+    return record_session(config, dataset_dir, faults)
 
 
 def _validate_names(sessions: Sequence[SessionConfig]) -> None:
@@ -116,8 +120,11 @@ def _validate_names(sessions: Sequence[SessionConfig]) -> None:
 class _Committer:
     """Appends completed sessions to the dataset tables and manifest, in order."""
 
-    def __init__(self, out_dir: Path, name: str, generator: list[dict[str, Any]]) -> None:
+    def __init__(
+        self, out_dir: Path, name: str, generator: list[dict[str, Any]], faults: Faults
+    ) -> None:
         self.out_dir = out_dir
+        self.faults = faults
         self.name = name
         self.generator = generator
         self.rows: list[dict[str, Any]] = []
@@ -132,7 +139,9 @@ class _Committer:
         self.corrections.extend(outcome.corrections)
         self.plans.extend(outcome.plans)
         self.files.update(outcome.files)
-        table_files = write_dataset_tables(self.out_dir, self.rows, self.corrections, self.plans)
+        table_files = write_dataset_tables(
+            self.out_dir, self.rows, self.corrections, self.plans, self.faults
+        )
         for rel in table_files:
             self.files[rel] = sha256_file(self.out_dir / rel)
         write_manifest(
@@ -141,4 +150,5 @@ class _Committer:
             generator={"record": self.generator},
             sessions=[r["session_id"] for r in self.rows],
             files=self.files,
+            faults=self.faults,
         )

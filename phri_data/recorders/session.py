@@ -23,6 +23,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
+from phri_data.faults import NO_FAULTS, Faults
 from phri_data.learners.observations import interaction_sample
 from phri_data.recorders.config import SessionConfig
 from phri_data.recorders.setup import SessionSetup, build_session
@@ -45,15 +46,17 @@ class SessionRun:
     q_final: np.ndarray = field(default_factory=lambda: np.zeros(7))
 
 
-def run_session(config: SessionConfig, mcap_path: Path | None) -> SessionRun:
+def run_session(
+    config: SessionConfig, mcap_path: Path | None, faults: Faults = NO_FAULTS
+) -> SessionRun:
     """Simulate one session, writing its MCAP to `mcap_path` (None: write nothing, e.g. for a
-    closed-loop evaluation); returns the in-memory record."""
+    closed-loop evaluation); returns the in-memory record. ``faults``: `phri_data.faults`."""
     setup = build_session(config)
     loop = _Loop(setup)
     if mcap_path is None:
         loop.run(NullSink())
     else:
-        with setup.open_writer(mcap_path) as writer:
+        with setup.open_writer(mcap_path, faults) as writer:
             loop.run(writer)
     return SessionRun(setup=setup, steps=loop.steps, trace=loop.trace, q_final=loop.q_final)
 

@@ -20,6 +20,7 @@ from scipy.spatial.transform import Rotation
 
 import phri_data
 from phri_data.errors import RecorderError
+from phri_data.faults import NO_FAULTS, Faults
 from phri_data.humans import HUMANS, HandMotion, HandPredictor, HumanModel, in_contact
 from phri_data.humans.params import sample_participant
 from phri_data.humans.path import PreferredPath
@@ -117,7 +118,7 @@ class SessionSetup:
         }
 
     @contextmanager
-    def open_writer(self, path: Path) -> Iterator[SessionMcapWriter]:
+    def open_writer(self, path: Path, faults: Faults = NO_FAULTS) -> Iterator[SessionMcapWriter]:
         """An open MCAP writer for this session, closed (with summary) on success."""
         writer = SessionMcapWriter(
             path,
@@ -128,6 +129,7 @@ class SessionSetup:
             config_json=json.dumps(self.config.to_dict(), sort_keys=True).encode(),
             tf_decimation=round(1000.0 / self.config.tf_rate_hz),
             kinematics=self.kinematics,
+            faults=faults,
         )
         writer.open()
         yield writer

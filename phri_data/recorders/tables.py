@@ -31,6 +31,7 @@ import pyarrow.parquet as pq
 
 from phri_data.datasets.atomic import atomic_path
 from phri_data.errors import DatasetError, SchemaError
+from phri_data.faults import NO_FAULTS, Faults
 from phri_data.schema.records import (
     SHAPE_KEY,
     CorrectionRecord,
@@ -63,14 +64,16 @@ def steps_table_path(dataset_dir: str | os.PathLike[str], session_id: str) -> Pa
     return Path(dataset_dir) / "tables" / "steps" / f"{check_session_id(session_id)}.parquet"
 
 
-def write_parquet(path: str | os.PathLike[str], table: pa.Table) -> Path:
+def write_parquet(
+    path: str | os.PathLike[str], table: pa.Table, faults: Faults = NO_FAULTS
+) -> Path:
     """Write ``table`` atomically (creating its directory) with this module's fixed options.
 
     zstd level 1; dictionary encoding only for string columns (on float columns it costs 5x
-    the write time and makes the files larger).
+    the write time and makes the files larger). ``faults``: see `atomic_path`.
     """
     strings = [f.name for f in table.schema if pa.types.is_string(f.type)]
-    with atomic_path(path, make_parents=True) as tmp:
+    with atomic_path(path, make_parents=True, faults=faults) as tmp:
         pq.write_table(
             table.replace_schema_metadata(None),
             tmp,
@@ -121,10 +124,13 @@ def steps_table(session_id: str, blocks: Sequence[StepBlock]) -> pa.Table:
 
 
 def write_steps_table(
-    path: str | os.PathLike[str], session_id: str, blocks: Sequence[StepBlock]
+    path: str | os.PathLike[str],
+    session_id: str,
+    blocks: Sequence[StepBlock],
+    faults: Faults = NO_FAULTS,
 ) -> Path:
     """Write ``tables/steps/<session_id>.parquet`` (one row per 1 kHz sample) atomically."""
-    return write_parquet(path, steps_table(session_id, blocks))
+    return write_parquet(path, steps_table(session_id, blocks), faults)
 
 
 def read_steps_table(path: str | os.PathLike[str]) -> tuple[str, StepBlock]:
@@ -157,7 +163,10 @@ def rows_from_records(session_id: str, records: Sequence[Any]) -> list[dict[str,
 
 
 def write_rows_table(
-    path: str | os.PathLike[str], rows: Sequence[Mapping[str, Any]], schema: pa.Schema
+    path: str | os.PathLike[str],
+    rows: Sequence[Mapping[str, Any]],
+    schema: pa.Schema,
+    faults: Faults = NO_FAULTS,
 ) -> Path:
     """Write dict rows with ``schema`` atomically (sessions/corrections/plans tables).
 
@@ -173,7 +182,7 @@ def write_rows_table(
         table = pa.Table.from_pydict(data, schema=schema)
     except (pa.ArrowException, TypeError, ValueError) as err:
         raise SchemaError(f"{path}: rows do not match the table schema: {err}") from err
-    return write_parquet(path, table)
+    return write_parquet(path, table, faults)
 
 
 def read_rows_table(path: str | os.PathLike[str]) -> list[dict[str, Any]]:

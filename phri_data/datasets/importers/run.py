@@ -44,6 +44,7 @@ from phri_data.datasets.importers.session import (
 )
 from phri_data.datasets.manifest import sha256_file, write_manifest
 from phri_data.errors import ConfigError
+from phri_data.faults import Faults
 from phri_data.recorders.dataset_tables import write_dataset_tables
 from phri_data.recorders.record import prepare_output_dir
 from phri_data.robot.kinematics import ArmKinematics
@@ -76,14 +77,17 @@ def import_study(
     progress: ProgressCallback | None = None,
     jobs: int = 1,
     executor: str = "process",
+    faults: Faults | None = None,
 ) -> ImportResult:
     """Import the study folder `folder` into the dataset `out_dir` (see the module docstring).
 
     progress(done, total) is called with the number of sessions written. Step 4 runs on
     `executor` (`phri_data.datasets.executors`) in up to `jobs` chunks per task; the dataset
-    is byte-identical for any `jobs` and executor.
+    is byte-identical for any `jobs` and executor. ``faults``: crash-test stages
+    (`phri_data.faults`; default: from ``PHRI_FAULT``).
     """
     make_executor(executor, jobs)  # unknown executor or bad jobs: fail before reading
+    faults = Faults.from_env() if faults is None else faults
     imp = IMPORTERS.get(importer)() if isinstance(importer, str) else importer
     src, out = Path(folder), Path(out_dir)
     found = imp.find_sessions(src)
@@ -123,14 +127,16 @@ def import_study(
         }
     }
     dataset_name = name or out.name
-    write_manifest(out, name=dataset_name, generator=generator, sessions=[], files={})
+    write_manifest(
+        out, name=dataset_name, generator=generator, sessions=[], files={}, faults=faults
+    )
     files: dict[str, str] = {}
     corrections: list[dict[str, Any]] = []
     plans: list[dict[str, Any]] = []
     if progress:
         progress(0, len(sessions))
     runner = make_executor(executor, jobs)
-    chunks = _chunks(sessions, jobs, imp, src, out)
+    chunks = _chunks(sessions, jobs, imp, src, out, faults)
     done = 0
     written: list[_Written] = []
     for chunk_result in runner.map_ordered(import_chunk, chunks):
@@ -144,10 +150,15 @@ def import_study(
         plans += w.plans
         result.rows.append(w.summary)
         result.session_ids.append(w.session_id)
-    for rel in write_dataset_tables(out, result.rows, corrections, plans):
+    for rel in write_dataset_tables(out, result.rows, corrections, plans, faults):
         files[rel] = sha256_file(out / rel)
     write_manifest(
-        out, name=dataset_name, generator=generator, sessions=result.session_ids, files=files
+        out,
+        name=dataset_name,
+        generator=generator,
+        sessions=result.session_ids,
+        files=files,
+        faults=faults,
     )
     return result
 
@@ -161,6 +172,7 @@ class _Chunk:
     out: Path
     task: str
     sessions: tuple[tuple[int, StudySession], ...]
+    faults: Faults
 
 
 @dataclass(frozen=True)
@@ -174,7 +186,12 @@ class _Written:
 
 
 def _chunks(
-    sessions: Sequence[StudySession], jobs: int, imp: StudyImporter, src: Path, out: Path
+    sessions: Sequence[StudySession],
+    jobs: int,
+    imp: StudyImporter,
+    src: Path,
+    out: Path,
+    faults: Faults,
 ) -> list[_Chunk]:
     """Per task (first-appearance order), its sessions in at most `jobs` contiguous chunks: a
     chunk builds its task model (reference plans, memoized final plans) once."""
@@ -186,7 +203,7 @@ def _chunks(
         n = min(jobs, len(items))
         for k in range(n):
             part = items[k * len(items) // n : (k + 1) * len(items) // n]
-            chunks.append(_Chunk(imp, src, out, task, tuple(part)))
+            chunks.append(_Chunk(imp, src, out, task, tuple(part), faults))
     return chunks
 
 
@@ -197,7 +214,7 @@ def import_chunk(chunk: _Chunk) -> list[_Written]:
     written = []
     for i, session in chunk.sessions:
         built = build_session(session, chunk.importer, model, i, chunk.src)
-        files = write_session(built, chunk.out, kin)
+        files = write_session(built, chunk.out, kin, chunk.faults)
         rows_c, rows_p = session_rows(built)
         written.append(_Written(i, built.session_id, files, rows_c, rows_p, built.summary))
     return written

@@ -55,6 +55,7 @@ from phri_data.datasets.importers.session_row import SAMPLE_PERIOD_S, session_fa
 from phri_data.datasets.manifest import sha256_file
 from phri_data.evaluators import metrics
 from phri_data.evaluators.replay import memoized_full_plans
+from phri_data.faults import NO_FAULTS, Faults, Stage
 from phri_data.learners.base import LearnerContext
 from phri_data.learners.context import build_learner_context
 from phri_data.recorders.dataset_tables import correction_rows, plan_rows
@@ -170,11 +171,15 @@ def build_session(
 
 
 def write_session(
-    built: BuiltSession, dataset_dir: Path, kinematics: ArmKinematics
+    built: BuiltSession,
+    dataset_dir: Path,
+    kinematics: ArmKinematics,
+    faults: Faults = NO_FAULTS,
 ) -> dict[str, str]:
     """Write ``sessions/<id>.mcap`` (via a temporary name, renamed when complete) and
     ``tables/steps/<id>.parquet``; returns {relative path: sha256}. On any error both are
-    removed, so nothing partial is left under the session id."""
+    removed, so nothing partial is left under the session id. ``faults``: the write stages
+    (`phri_data.faults`)."""
     sid = built.session_id
     mcap_rel, steps_rel = f"sessions/{sid}.mcap", f"tables/steps/{sid}.parquet"
     final = dataset_dir / mcap_rel
@@ -189,6 +194,7 @@ def write_session(
             config_json=built.config_json,
             tf_decimation=1,
             kinematics=kinematics,
+            faults=faults,
         ) as writer:
             writer.write_steps(built.steps)
             for plan in built.plans:
@@ -197,9 +203,11 @@ def write_session(
                 writer.write_theta(theta)
             for event in built.events:
                 writer.write_event(event)
+        faults.reach(Stage.BEFORE_RENAME, final)
         os.replace(tmp, final)
+        faults.reach(Stage.AFTER_RENAME, final)
         fsync_dir(final.parent)
-        write_steps_table(dataset_dir / steps_rel, sid, [built.steps])
+        write_steps_table(dataset_dir / steps_rel, sid, [built.steps], faults)
     except BaseException:
         tmp.unlink(missing_ok=True)
         final.unlink(missing_ok=True)

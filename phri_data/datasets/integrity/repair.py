@@ -12,7 +12,8 @@ In order:
    recovered MCAP stays readable in ``sessions/``), while a listed session keeps its (intact)
    tables.
 3. The session set: the manifest's sessions, plus every unlisted intact MCAP that ends with a
-   ``session_end`` event (a recorder killed after a session finished but before it was listed).
+   ``session_end`` event (a recorder killed after a session finished but before it was listed;
+   left out again in step 5 when its rows cannot be regenerated, e.g. an imported session).
 4. Steps tables that are missing, unreadable, invalid (NaN, wrong rows, ...), changed since the
    manifest, or out of step with their MCAP are regenerated from the MCAP.
 5. ``sessions``, ``corrections`` and ``plans`` tables: a missing, unreadable or changed table is
@@ -58,6 +59,7 @@ from phri_data.datasets.manifest import (
 from phri_data.datasets.mcapfile.check import check_mcap
 from phri_data.datasets.mcapfile.recovery import lost_data, recover_mcap
 from phri_data.errors import DatasetError
+from phri_data.faults import Faults, Stage
 from phri_data.recorders.tables import write_parquet
 from phri_data.schema.records import FORMAT_VERSION
 
@@ -75,9 +77,13 @@ class RepairReport:
 
 
 def repair_dataset(
-    root: str | os.PathLike[str], progress: ProgressCallback | None = None
+    root: str | os.PathLike[str],
+    progress: ProgressCallback | None = None,
+    faults: Faults | None = None,
 ) -> RepairReport:
-    """Repair the dataset at ``root`` (see the module docstring)."""
+    """Repair the dataset at ``root`` (see the module docstring). ``faults``: crash-test
+    stages (`phri_data.faults`; default: from ``PHRI_FAULT``)."""
+    faults = Faults.from_env() if faults is None else faults
     base = Path(root)
     if not base.is_dir():
         raise DatasetError(f"{base}: not a directory")
@@ -87,7 +93,7 @@ def repair_dataset(
     if not mc.exists and not ((base / "sessions").is_dir() or (base / "tables").is_dir()):
         raise DatasetError(f"{base}: not a phri-data dataset (no {MANIFEST_NAME})")
     manifest = mc.manifest or Manifest(name=base.name, generator={}, sessions=(), files={})
-    state = RepairState(root=base, manifest=manifest, backup=Backup(base))
+    state = RepairState(root=base, manifest=manifest, backup=Backup(base, faults=faults))
     if mc.exists:
         for problem in mc.problems:
             state.backup.note(MANIFEST_NAME, f"entry dropped: {problem}")
@@ -243,9 +249,11 @@ def _write_manifest(s: RepairState) -> None:
     path = s.root / MANIFEST_NAME
     if path.is_file() and path.read_bytes() == text.encode():
         return
+    s.backup.faults.reach(Stage.BEFORE_MANIFEST, path)
     if path.is_file():
         s.backup.keep(MANIFEST_NAME)
-    atomic_write_bytes(path, text.encode())
+    atomic_write_bytes(path, text.encode(), s.backup.faults)
+    s.backup.faults.reach(Stage.AFTER_MANIFEST, path)
     s.backup.note(MANIFEST_NAME, f"rewritten: {len(s.sessions)} sessions, {len(files)} files")
 
 

@@ -22,6 +22,7 @@ from phri_data.datasets.integrity.verify import Problem
 from phri_data.datasets.manifest import Manifest
 from phri_data.datasets.mcapfile.decode import DecodedSession, decode_session
 from phri_data.errors import DatasetError
+from phri_data.faults import NO_FAULTS, Faults, Stage
 
 
 @dataclass
@@ -32,6 +33,8 @@ class Backup:
     actions: list[tuple[str, str]] = field(default_factory=list)
     """(dataset-relative file, what was done), in order."""
     _dir: Path | None = None
+    faults: Faults = NO_FAULTS
+    """Crash-test stages of every move, replace and install (`phri_data.faults`)."""
 
     @property
     def folder(self) -> Path:
@@ -77,6 +80,7 @@ class Backup:
             os.replace(src, dst)
         except OSError as err:
             raise DatasetError(f"{src}: cannot move to {dst}: {err}") from err
+        self.faults.reach(Stage.BACKUP_MOVED, dst)
         self.note(rel, f"moved to {dst.relative_to(self.root).as_posix()} ({why})")
 
     def replace(self, rel: str, write: Callable[[Path], Any], what: str) -> None:
@@ -84,7 +88,7 @@ class Backup:
         keeping the old file (if any) in the backup."""
         dest = self.root / rel
         existed = dest.exists()
-        with atomic_path(dest, make_parents=True) as tmp:
+        with atomic_path(dest, make_parents=True, faults=self.faults) as tmp:
             write(tmp)
             if existed:
                 kept = self.keep(rel)
@@ -94,13 +98,16 @@ class Backup:
     def install(self, rel: str, new_file: Path, what: str) -> None:
         """Rename the finished ``new_file`` (same filesystem) onto ``root/rel``, keeping the old."""
         dest = self.root / rel
+        self.faults.reach(Stage.TMP_WRITTEN, dest)
         if dest.exists():
             kept = self.keep(rel)
             what += f"; the old file is in {kept.relative_to(self.root).as_posix()}"
+        self.faults.reach(Stage.BEFORE_RENAME, dest)
         try:
             os.replace(new_file, dest)
         except OSError as err:
             raise DatasetError(f"{dest}: cannot install the repaired file: {err}") from err
+        self.faults.reach(Stage.AFTER_RENAME, dest)
         fsync_dir(dest.parent)
         self.note(rel, what)
 
