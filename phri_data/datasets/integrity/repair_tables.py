@@ -2,18 +2,26 @@
 
 A table that is missing, unreadable, lacks columns or changed since ``dataset.json`` was written
 is *untrusted*: every session's rows are regenerated from its MCAP (`regenerate.session_rows`).
-Otherwise the rows of each session are checked (sessions: exactly one finite row; corrections:
-as many finite rows as its ``n_corrections``, ``t_start_ns <= t_end_ns``; plans: finite rows,
-``t_ns`` non-decreasing) and only the sessions whose rows fail, were added, or whose
-MCAP changed are regenerated; every other row is kept as it is. A session that needs new rows
-but has no intact MCAP keeps its old rows and is reported as unfixed. The three tables are
-regenerated together (one decode per session), in the order of the session list; a table whose
-new content equals the file on disk is not rewritten.
+A sessions row of an untrusted but readable table still gives the final-state values when all
+its other columns equal the regenerated row (a table a crash left newer than ``dataset.json``:
+the recorder's exact values, not extrapolated ones). A dataset with no session gets empty
+tables (a recorder killed before its first session ended), so that ``dataset.json`` always
+lists all three. Otherwise the rows of each session are checked (sessions: exactly one finite
+row; corrections: as many finite rows as its ``n_corrections``, ``t_start_ns <= t_end_ns``;
+plans: finite rows, ``t_ns`` non-decreasing) and only the sessions whose rows fail, were added,
+or whose MCAP changed are regenerated; every other row is kept as it is. A session that needs
+new rows but has no intact MCAP keeps its old rows and is reported as unfixed; a complete
+session found on disk whose rows cannot be regenerated (an imported one: its config rebuilds
+no simulation) is left unlisted. The three tables are regenerated together (one decode per
+session), in the order of the session list; a table whose new content equals the file on disk
+is not rewritten.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from typing import Any, Final
 
 import numpy as np
@@ -21,8 +29,12 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from phri_data.datasets.atomic import temporary_path
-from phri_data.datasets.integrity.checks import ROW_TABLES, nonfinite_rows
-from phri_data.datasets.integrity.regenerate import session_rows
+from phri_data.datasets.integrity.checks import ROW_TABLES, mcap_rel, nonfinite_rows
+from phri_data.datasets.integrity.regenerate import (
+    FINAL_STATE_COLUMNS,
+    SessionRows,
+    session_rows,
+)
 from phri_data.datasets.integrity.repair_files import RepairState
 from phri_data.datasets.integrity.verify import Problem
 from phri_data.datasets.manifest import sha256_file
@@ -58,11 +70,11 @@ def repair_tables(s: RepairState) -> None:
     if why:
         regen |= set(s.sessions)
     regen |= _invalid_sessions(s.sessions, old)
-    if not regen:
+    if not regen and not why:  # a missing table is written even with no session to fill it
         s.validated |= set(ROW_TABLES.values())
         return
     new: dict[str, Rows] = {name: dict(rows or {}) for name, rows in old.items()}
-    for sid in s.sessions:
+    for sid in list(s.sessions):
         if sid not in regen:
             continue
         old_row = _first(old["sessions"], sid) if "sessions" not in why else None
@@ -71,15 +83,43 @@ def repair_tables(s: RepairState) -> None:
                 raise DatasetError("its MCAP is incomplete or missing")
             rows = session_rows(s.decode(sid), old_row)
         except PhriDataError as err:
+            if sid in s.added:  # found on disk, but without rows it cannot join the dataset
+                s.sessions.remove(sid)
+                s.added.discard(sid)
+                s.backup.note(mcap_rel(sid), f"left unlisted, its rows cannot be rebuilt: {err}")
+                continue
             if any(sid not in (new[name] or {}) for name in ("sessions", "plans")):
                 s.unfixed.append(Problem(ROW_TABLES["sessions"], f"session {sid!r}: {err}"))
             continue
+        if "sessions" in why:
+            rows = _recorded_final_state(rows, _first(old["sessions"], sid))
         new["sessions"][sid] = [rows.session]
         new["corrections"][sid] = rows.corrections
         new["plans"][sid] = rows.plans
     for name, rel in ROW_TABLES.items():
         ordered = [row for sid in s.sessions for row in new[name].get(sid, [])]
         _write(s, name, rel, ordered, why.get(name, "rows of some sessions were invalid"))
+
+
+def _recorded_final_state(rows: SessionRows, old: dict[str, Any] | None) -> SessionRows:
+    """Keep the final-state values of a row of an untrusted sessions table when every other
+    column equals the regenerated row: the recorder wrote it (e.g. a table a crash left newer
+    than ``dataset.json``), and its values are exact where regenerated ones are extrapolated."""
+    if old is None or _INVALID in old:
+        return rows
+    new = rows.session
+    if any(_plain(old.get(k)) != _plain(v) for k, v in new.items() if k not in FINAL_STATE_COLUMNS):
+        return rows
+    kept = {
+        c: old[c]
+        for c in FINAL_STATE_COLUMNS
+        if isinstance(old.get(c), float) and math.isfinite(old[c])
+    }
+    return replace(rows, session={**new, **kept})
+
+
+def _plain(value: Any) -> Any:
+    return value.tolist() if isinstance(value, np.ndarray | np.generic) else value
 
 
 def _read(s: RepairState, name: str, rel: str) -> tuple[Rows | None, str]:
