@@ -138,6 +138,13 @@ class Faults:
         if self._seen == self.nth:
             os.kill(os.getpid(), signal.SIGKILL)
 
+    def __getstate__(self) -> tuple[Stage | None, int, Path | None]:
+        return (self.stage, self.nth, self.log)
+
+    def __setstate__(self, state: tuple[Stage | None, int, Path | None]) -> None:
+        self.stage, self.nth, self.log = state
+        self._seen = 0  # a copy sent to a worker counts from zero
+
     def __repr__(self) -> str:
         return f"Faults(stage={self.stage!r}, nth={self.nth}, log={self.log!r})"
 
