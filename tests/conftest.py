@@ -10,7 +10,9 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 os.environ.setdefault("RERUN_ANALYTICS", "0")
 
+from collections.abc import Callable  # noqa: E402
 from pathlib import Path  # noqa: E402
+from typing import NoReturn  # noqa: E402
 
 import pytest  # noqa: E402
 
@@ -26,3 +28,17 @@ def shared_datasets() -> Path:
     if not (SHARED_DATASETS / "iact_corl2017").is_dir():
         pytest.skip(f"study logs not found under {SHARED_DATASETS}")
     return SHARED_DATASETS
+
+
+def missing_tool(reason: str) -> NoReturn:
+    """Skip a test whose outside tool (browser, Node.js, npm packages) is missing, but fail
+    where CI demands every tool (``PHRI_REQUIRE_TEST_TOOLS=1``, set by ``.ci/run``)."""
+    if os.environ.get("PHRI_REQUIRE_TEST_TOOLS") == "1":
+        pytest.fail(f"PHRI_REQUIRE_TEST_TOOLS=1 but {reason}")
+    pytest.skip(reason)
+
+
+@pytest.fixture(name="missing_tool", scope="session")
+def missing_tool_fixture() -> Callable[[str], NoReturn]:
+    """`missing_tool` as a fixture, for test modules outside this folder's imports."""
+    return missing_tool

@@ -16,8 +16,9 @@ from __future__ import annotations
 import json
 import shutil
 import subprocess
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import pytest
 from bad_corpus import rehash
@@ -52,12 +53,12 @@ KNOWN_REJECTED = (
 
 
 @pytest.fixture(scope="module")
-def node() -> str:
+def node(missing_tool: Callable[[str], NoReturn]) -> str:
     exe = shutil.which("node") or shutil.which("nodejs")
     if exe is None:
-        pytest.skip("node not found: install Debian's nodejs to run the Foxglove reader")
+        missing_tool("node not found: install Node.js >= 20 to run the Foxglove reader")
     if not (FOXGLOVE / "node_modules" / "@mcap" / "core").is_dir():
-        pytest.skip(f"{FOXGLOVE / 'node_modules'} missing: run `npm ci --prefix tests/foxglove`")
+        missing_tool(f"{FOXGLOVE / 'node_modules'} missing: run `npm ci --prefix tests/foxglove`")
     return exe
 
 

@@ -194,14 +194,16 @@ def test_no_display_suggests_save(
     assert "no display" in res.err and "--save" in res.err
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+def _free_ports() -> tuple[int, int]:
+    """Two distinct free ports (both held while asking, so they cannot be the same)."""
+    with socket.socket() as a, socket.socket() as b:
+        a.bind(("127.0.0.1", 0))
+        b.bind(("127.0.0.1", 0))
+        return int(a.getsockname()[1]), int(b.getsockname()[1])
 
 
 def test_serve_binds_localhost_and_prints_url(dataset: Path) -> None:
-    web, grpc = _free_port(), _free_port()
+    web, grpc = _free_ports()
     env = {**os.environ, "RERUN_ANALYTICS": "0"}
     proc = subprocess.Popen(
         [

@@ -13,7 +13,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from pathlib import Path
@@ -327,25 +327,17 @@ def _wait_for_recording(page: object, out: Path, force_rows: int, timeout: float
     pytest.fail(f"the viewer did not load the recording in {timeout:.0f} s ({rows.get(FORCE)})")
 
 
-def _missing_tool(reason: str) -> NoReturn:
-    """Skip for a missing browser, but fail where CI demands every tool
-    (``PHRI_REQUIRE_TEST_TOOLS=1``, set by ``.ci/run``)."""
-    if os.environ.get("PHRI_REQUIRE_TEST_TOOLS") == "1":
-        pytest.fail(f"PHRI_REQUIRE_TEST_TOOLS=1 but {reason}")
-    pytest.skip(reason)
-
-
 def test_browser_shows_the_requested_session_never_the_previous_one(
-    dataset: Path, tmp_path: Path
+    dataset: Path, tmp_path: Path, missing_tool: Callable[[str], NoReturn]
 ) -> None:
     """Two sessions served one after the other on the same ports, opened in the same browser
     tab at the same URL: each time the viewer holds the session asked for."""
     if not CHROMIUM.is_file():
-        _missing_tool(f"{CHROMIUM} is missing (Debian: apt-get install -y chromium)")
+        missing_tool(f"{CHROMIUM} is missing (Debian: apt-get install -y chromium)")
     try:
         from playwright import sync_api
     except ImportError:
-        _missing_tool('playwright is not installed (pip install -e ".[test]")')
+        missing_tool('playwright is not installed (pip install -e ".[test]")')
     sessions = _session_ids(dataset)
     assert len(sessions) == 2
     web = grpc = 0  # the first run picks free ports, the second reuses them
