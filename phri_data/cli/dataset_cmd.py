@@ -180,6 +180,8 @@ def merge(
         result = merge_datasets(datasets, out, progress=callback)
     for note in result.notes:
         typer.echo(f"note: {note} (kept once)")
+    if result.warning:
+        typer.echo(f"warning: {result.warning}", err=True)
     typer.echo(f"wrote {result.sessions} sessions to {result.path}")
 
 

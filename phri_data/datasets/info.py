@@ -11,12 +11,14 @@ import os
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pyarrow as pa
 import pyarrow.compute as pc
 
 from phri_data.datasets.integrity.checks import open_checked
 from phri_data.datasets.sql import aligned_lines
+from phri_data.provenance import describe
 
 
 @dataclass(frozen=True)
@@ -40,6 +42,8 @@ class DatasetInfo:
     table_bytes: int
     groups: tuple[tuple[str, str, str, int, float], ...]
     """(task, learner, human, sessions, total duration s), sorted."""
+    provenance: Any = None
+    """dataset.json's package versions (`phri_data.provenance`); None: not recorded."""
 
 
 def dataset_info(root: str | os.PathLike[str]) -> DatasetInfo:
@@ -74,6 +78,7 @@ def dataset_info(root: str | os.PathLike[str]) -> DatasetInfo:
         mcap_bytes=mcap,
         table_bytes=tables,
         groups=tuple((*k, n, float(seconds[k])) for k, n in sorted(groups.items())),
+        provenance=ds.manifest.provenance,
     )
 
 
@@ -82,6 +87,7 @@ def info_lines(info: DatasetInfo) -> list[str]:
     rows = [
         ("dataset", f"{info.path} ({info.name})"),
         ("format version", f"{info.format_version} (written by {info.created_by})"),
+        ("versions", describe(info.provenance)),
         ("sessions", str(info.sessions)),
         ("tasks", _counts(info.tasks)),
         ("learners", _counts(info.learners)),

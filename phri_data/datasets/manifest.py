@@ -2,9 +2,13 @@
 
 Content (JSON, sorted keys, indent 2, trailing newline, written atomically)::
 
-    {"format_version": "1.0.0", "name": ..., "created_by": "phri-data <version>",
+    {"format_version": "1.1.0", "name": ..., "created_by": "phri-data <version>",
      "generator": {resolved generator config}, "sessions": [session ids in order],
-     "files": {"sessions/a.mcap": {"sha256": "<64 hex>", "bytes": 123}, ...}}
+     "files": {"sessions/a.mcap": {"sha256": "<64 hex>", "bytes": 123}, ...},
+     "provenance": {"python": "3.11.7", "packages": {"mujoco": "4.1.0", ...}}}
+
+``provenance`` (added in 1.1.0, optional: a 1.0 manifest has none) names the versions of the
+packages that computed the numbers (`phri_data.provenance`).
 
 ``files`` lists every data file by its relative POSIX path (no absolute paths, no ``..``,
 no backslashes). Compatibility follows semver on `FORMAT_VERSION`: a manifest of the same
@@ -28,6 +32,8 @@ from phri_data import __version__
 from phri_data.datasets.atomic import atomic_write_bytes, is_temporary
 from phri_data.errors import DatasetError
 from phri_data.faults import NO_FAULTS, Faults, Stage
+from phri_data.provenance import FIELD as PROVENANCE
+from phri_data.provenance import provenance_problem
 from phri_data.schema.records import FORMAT_VERSION
 
 MANIFEST_NAME: Final = "dataset.json"
@@ -56,11 +62,15 @@ class Manifest:
     created_by: str = CREATED_BY
     extra: Mapping[str, Any] = field(default_factory=dict)
     """Unknown top-level keys (from a newer minor version), kept as read."""
+    provenance: Any = None
+    """Package versions behind the numbers (`phri_data.provenance`); None: not recorded."""
 
     def to_json(self) -> dict[str, Any]:
-        """The JSON object (files sorted by path)."""
+        """The JSON object (files sorted by path; no ``provenance`` key when None)."""
+        recorded = {} if self.provenance is None else {PROVENANCE: self.provenance}
         return {
             **self.extra,
+            **recorded,
             "format_version": self.format_version,
             "name": self.name,
             "created_by": self.created_by,
@@ -130,14 +140,17 @@ def write_manifest(
     generator: Mapping[str, Any],
     sessions: Sequence[str],
     files: Iterable[str] | Mapping[str, str] | None = None,
+    provenance: Any = None,
     faults: Faults = NO_FAULTS,
 ) -> Manifest:
     """Write ``dataset.json`` atomically, listing ``files`` (default: `scan_files`).
 
     ``files`` may map paths to sha256 hex digests already computed (e.g. by the worker that
     wrote the file); other files are hashed here. Sizes are always read from disk.
-    ``faults``: the stages ``before-manifest`` and ``after-manifest`` (`phri_data.faults`),
-    and those of `atomic_write_bytes`.
+    ``provenance``: the package versions behind the numbers (writers pass
+    `current_provenance` or what they inherit; None writes no field). ``faults``: the stages
+    ``before-manifest`` and ``after-manifest`` (`phri_data.faults`), and those of
+    `atomic_write_bytes`.
     """
     root = Path(dataset_dir)
     faults.reach(Stage.BEFORE_MANIFEST, root / MANIFEST_NAME)
@@ -152,8 +165,15 @@ def write_manifest(
         if not _SHA256.match(sha):
             raise DatasetError(f"{p}: sha256 {sha!r} is not 64 lowercase hex digits")
         entries[rel] = FileEntry(sha256=sha, bytes=p.stat().st_size)
+    why = None if provenance is None else provenance_problem(provenance)
+    if why:
+        raise DatasetError(f"{root / MANIFEST_NAME}: provenance {why}")
     manifest = Manifest(
-        name=name, generator=dict(generator), sessions=tuple(sessions), files=entries
+        name=name,
+        generator=dict(generator),
+        sessions=tuple(sessions),
+        files=entries,
+        provenance=provenance,
     )
     _check_sessions(list(manifest.sessions), root / MANIFEST_NAME)
     try:
@@ -194,7 +214,11 @@ def read_manifest(dataset_dir: str | os.PathLike[str]) -> Manifest:
         files[rel] = FileEntry(sha256=sha, bytes=size)
     sessions = _field(obj, "sessions", list, path)
     _check_sessions(sessions, path)
-    known = {"format_version", "name", "created_by", "generator", "sessions", "files"}
+    provenance = obj.get(PROVENANCE)
+    why = None if provenance is None else provenance_problem(provenance)
+    if why:
+        raise DatasetError(f"{path}: field {PROVENANCE!r} {why}")
+    known = {"format_version", "name", "created_by", "generator", "sessions", "files", PROVENANCE}
     return Manifest(
         format_version=version,
         name=_field(obj, "name", str, path),
@@ -203,6 +227,7 @@ def read_manifest(dataset_dir: str | os.PathLike[str]) -> Manifest:
         sessions=tuple(sessions),
         files=files,
         extra={k: v for k, v in obj.items() if k not in known},
+        provenance=provenance,
     )
 
 

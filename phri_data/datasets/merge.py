@@ -18,7 +18,9 @@ Both write through `subset.write_subset` (every byte copied is checked against i
 checksum; the output appears only when complete; the inputs are only read) and recompute the
 manifest, the file checksums and the tables of the new dataset (its `phri dataset info`
 statistics follow from them). Extra top-level manifest keys of newer minor versions are not
-carried over; the output has this package's ``format_version``.
+carried over; the output has this package's ``format_version``. ``provenance``
+(`phri_data.provenance`): split keeps the source's; merge records the inputs' when they agree
+and the list of their distinct entries otherwise, and returns a one-line warning.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from phri_data.datasets.integrity.checks import CheckedDataset, mcap_rel, open_c
 from phri_data.datasets.subset import Part, ProgressCallback, check_output_dir, write_subset
 from phri_data.errors import ConfigError, DatasetError
 from phri_data.faults import Faults, Stage
+from phri_data.provenance import combine, version_difference
 
 SPLIT_KEYS: Final = ("task", "learner", "participant")
 _SAFE: Final = re.compile(r"[^A-Za-z0-9_.-]")
@@ -49,6 +52,8 @@ class SubsetResult:
     path: Path
     sessions: int
     notes: tuple[str, ...] = ()
+    warning: str | None = None
+    """merge: how the inputs' package versions differ (`provenance.version_difference`)."""
 
 
 def merge_datasets(
@@ -91,10 +96,18 @@ def merge_datasets(
             {"name": ds.manifest.name, "generator": dict(ds.manifest.generator)} for ds in checked
         ]
     }
+    versions = [ds.manifest.provenance for ds in checked]
     write_subset(
-        parts, target, name=target.name, generator=generator, progress=progress, faults=faults
+        parts,
+        target,
+        name=target.name,
+        generator=generator,
+        progress=progress,
+        provenance=combine(versions),
+        faults=faults,
     )
-    return SubsetResult(target, sum(len(p.sessions) for p in parts), tuple(notes))
+    warning = version_difference(versions, [str(p) for p in paths])
+    return SubsetResult(target, sum(len(p.sessions) for p in parts), tuple(notes), warning)
 
 
 def split_dataset(
@@ -141,7 +154,12 @@ def split_dataset(
             part = Part(ds, tuple(sids))
             name = f"{ds.manifest.name}-{by}-{folders[value]}"
             write_subset(
-                [part], tmp / folders[value], name=name, generator=generator, faults=faults
+                [part],
+                tmp / folders[value],
+                name=name,
+                generator=generator,
+                provenance=ds.manifest.provenance,
+                faults=faults,
             )
             results.append(SubsetResult(target / folders[value], len(sids)))
             if progress:

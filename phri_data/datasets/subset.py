@@ -64,10 +64,12 @@ def write_subset(
     name: str,
     generator: Mapping[str, Any],
     progress: ProgressCallback | None = None,
+    provenance: Any = None,
     faults: Faults = NO_FAULTS,
 ) -> Path:
     """Write the dataset of ``parts`` at ``out`` (module docstring); returns ``out``.
-    ``faults``: crash-test stages (`phri_data.faults`)."""
+    ``provenance``: its manifest field (`phri_data.provenance`); ``faults``: crash-test stages
+    (`phri_data.faults`)."""
     tmp = temporary_path(out)
     if tmp.exists():
         raise DatasetError(f"{tmp}: a temporary folder of this name exists; remove it first")
@@ -97,7 +99,13 @@ def write_subset(
                 progress(done, total)
         sessions = [sid for part in parts for sid in part.sessions]
         write_manifest(
-            tmp, name=name, generator=generator, sessions=sessions, files=files, faults=faults
+            tmp,
+            name=name,
+            generator=generator,
+            sessions=sessions,
+            files=files,
+            provenance=provenance,
+            faults=faults,
         )
         fsync_dir(tmp)
         faults.reach(Stage.BEFORE_RENAME, out)

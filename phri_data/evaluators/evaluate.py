@@ -344,6 +344,7 @@ def _write(
             "path": str(ds.path),
             "name": ds.manifest.name,
             "format_version": ds.manifest.format_version,
+            "provenance": ds.manifest.provenance,  # null: a dataset of format 1.0
         },
         "mode": result.mode,
         "learners": list(result.learners),

@@ -7,8 +7,10 @@ Layout of ``--out DIR``::
     summary.parquet      statistics per mode × task × learner × metric (`SUMMARY_SCHEMA`)
     report.md            the same as Markdown, with the plots
     plots/*.png          effort, interaction time, regret; θ̂(t) per task
-    evaluation.json      what was evaluated (dataset, mode, learners, skipped sessions) and the
-                         sha256 of every file above; written last, so it marks a complete run
+    evaluation.json      what was evaluated (dataset with its provenance, mode, learners,
+                         skipped sessions), the package versions that computed the numbers
+                         (``provenance``) and the sha256 of every file above; written last,
+                         so it marks a complete run
 
 `check_out_dir` runs before any work: the folder must be new or empty (with ``overwrite``: a
 previous evaluation, i.e. it has evaluation.json), and it may neither lie inside the dataset nor
@@ -28,6 +30,8 @@ from phri_data import __version__
 from phri_data.datasets.atomic import atomic_write_bytes
 from phri_data.datasets.manifest import sha256_file
 from phri_data.errors import EvaluationError
+from phri_data.provenance import FIELD as PROVENANCE
+from phri_data.provenance import current_provenance
 from phri_data.recorders.tables import write_rows_table
 
 MARKER: Final = "evaluation.json"
@@ -80,10 +84,12 @@ def write_text(out_dir: Path, name: str, text: str) -> str:
 
 
 def write_marker(out_dir: Path, facts: Mapping[str, Any], files: Sequence[str]) -> str:
-    """Write evaluation.json (facts + sha256 of `files`) last; returns its name."""
+    """Write evaluation.json (facts, the package versions that computed the numbers,
+    `phri_data.provenance`, and the sha256 of `files`) last; returns its name."""
     body = {
         **facts,
         "created_by": f"phri-data {__version__}",
+        PROVENANCE: current_provenance(),
         "files": {rel: sha256_file(out_dir / rel) for rel in sorted(files)},
     }
     text = json.dumps(body, sort_keys=True, indent=2, allow_nan=False) + "\n"

@@ -24,6 +24,7 @@ from phri_data.datasets.executors import make_executor
 from phri_data.datasets.manifest import sha256_file, write_manifest
 from phri_data.errors import ConfigError, RecorderError
 from phri_data.faults import Faults
+from phri_data.provenance import current_provenance
 from phri_data.recorders.config import RecordConfig, SessionConfig
 from phri_data.recorders.dataset_tables import write_dataset_tables
 from phri_data.recorders.outcome import SessionOutcome, record_session
@@ -125,6 +126,7 @@ class _Committer:
     ) -> None:
         self.out_dir = out_dir
         self.faults = faults
+        self.provenance = current_provenance()
         self.name = name
         self.generator = generator
         self.rows: list[dict[str, Any]] = []
@@ -150,5 +152,6 @@ class _Committer:
             generator={"record": self.generator},
             sessions=[r["session_id"] for r in self.rows],
             files=self.files,
+            provenance=self.provenance,
             faults=self.faults,
         )

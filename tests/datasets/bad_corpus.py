@@ -28,6 +28,7 @@ import pyarrow.parquet as pq
 from phri_data.datasets.manifest import sha256_file
 from phri_data.recorders.config import RecordConfig
 from phri_data.recorders.record import record_dataset
+from phri_data.schema.records import FORMAT_VERSION
 
 SESSIONS = ("cup-none-rational-s0-0000", "cup-none-rational-s0-0001")
 S0, S1 = SESSIONS
@@ -173,7 +174,7 @@ CASES: dict[str, Case] = {
             NOT_IN_MCAP,
         ),
         Case("unsafe_paths", _unsafe_paths, ("'../outside.parquet'", "'/etc/passwd'"), True),
-        Case("newer_format", _newer_format, ("2.0.0", "newer", "1.0.0"), False),
+        Case("newer_format", _newer_format, ("2.0.0", "newer", FORMAT_VERSION), False),
         Case(
             "nan_inf",
             _nan_inf,

@@ -3,6 +3,7 @@ other command fails with one line and exit status 2, modifying nothing."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -16,6 +17,7 @@ from phri_data.datasets.integrity.repair import repair_dataset
 from phri_data.datasets.integrity.verify import verify_dataset
 from phri_data.datasets.mcapfile.check import check_mcap
 from phri_data.errors import DatasetError
+from phri_data.schema.records import FORMAT_VERSION
 
 NAMES = sorted(CASES)
 
@@ -58,7 +60,7 @@ def test_repair_fixes_what_can_be_fixed(
     bad = build(name, source, tmp_path / name)
     damaged = tree_hashes(bad)
     if name == "newer_format":
-        with pytest.raises(DatasetError, match=r"2\.0\.0.*newer.*1\.0\.0"):
+        with pytest.raises(DatasetError, match=rf"2\.0\.0.*newer.*{re.escape(FORMAT_VERSION)}"):
             repair_dataset(bad)
         assert tree_hashes(bad) == damaged
         return

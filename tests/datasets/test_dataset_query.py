@@ -18,6 +18,7 @@ from phri_data.datasets.integrity.verify import verify_dataset
 from phri_data.datasets.merge import merge_datasets, split_dataset, split_key
 from phri_data.datasets.sql import EFFORT_PER_LEARNER_AND_TASK, format_table, run_query
 from phri_data.errors import ConfigError, DatasetError
+from phri_data.schema.records import FORMAT_VERSION
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +38,7 @@ def test_info_summarises_without_opening_mcaps(small: Path, tmp_path: Path) -> N
         mcap.write_bytes(b"\0" * mcap.stat().st_size)
     info = dataset_info(ds)
     assert (info.sessions, info.tasks, info.learners) == (2, {"cup": 2}, {"none": 2})
-    assert info.duration_s == 6.0 and info.format_version == "1.0.0"
+    assert info.duration_s == 6.0 and info.format_version == FORMAT_VERSION
     manifest = json.loads((ds / "dataset.json").read_text())
     assert info.bytes == sum(e["bytes"] for e in manifest["files"].values())
     text = "\n".join(info_lines(info))

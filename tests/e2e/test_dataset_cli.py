@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import platform
 import shutil
 from pathlib import Path
 
@@ -13,6 +14,7 @@ import pytest
 from helpers import run_cli, tree_bytes
 
 from phri_data.cli.main import main
+from phri_data.schema.records import FORMAT_VERSION
 
 SESSIONS = ["cup-none-rational-s0-0000", "cup-none-rational-s0-0001"]
 COMMANDS = ("info", "verify", "repair", "sql", "merge", "split")
@@ -45,7 +47,8 @@ def test_info_prints_the_summary_table(capsys: pytest.CaptureFixture[str], datas
     result = run_cli(capsys, "dataset", "info", str(dataset))
     assert result.code == 0, result.err
     lines = result.out.splitlines()
-    assert lines[1].startswith("format version  1.0.0")
+    assert lines[1].startswith(f"format version  {FORMAT_VERSION}")
+    assert lines[2].startswith(f"versions        python {platform.python_version()}, filterpy ")
     assert "sessions        2" in lines and "tasks           cup (2)" in lines
     assert any(line.startswith("duration        6.0 s") for line in lines)
     assert lines[-1].split() == ["cup", "none", "rational", "2", "6.0"]

@@ -14,6 +14,7 @@ from helpers import run_cli, run_script, tree_bytes
 
 from phri_data.cli.main import main
 from phri_data.evaluators.metrics import KEY_COLUMNS, METRIC_COLUMNS
+from phri_data.schema.records import FORMAT_VERSION
 
 SESSIONS = ["cup-none-rational-s2-0000", "cup-none-rational-s2-0001"]
 
@@ -114,7 +115,7 @@ def test_newer_format_version(
     obj["format_version"] = "7.1.0"
     manifest.write_text(json.dumps(obj))
     code, _, err = _evaluate(capsys, copy, tmp_path / "eval")
-    _assert_one_line_error(code, err, "dataset.json", "7.1.0", "newer", "1.0.0")
+    _assert_one_line_error(code, err, "dataset.json", "7.1.0", "newer", FORMAT_VERSION)
     assert not (tmp_path / "eval").exists()
 
 

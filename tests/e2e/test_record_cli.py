@@ -15,6 +15,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from phri_data.cli.main import main
 from phri_data.robot.description import LINK_NAMES
+from phri_data.schema.records import FORMAT_VERSION
 
 RECORD = [
     "record",
@@ -47,7 +48,7 @@ def _mcaps(dataset: Path) -> list[Path]:
 
 def test_manifest_lists_every_file_with_its_hash(dataset: Path) -> None:
     manifest = json.loads((dataset / "dataset.json").read_text())
-    assert manifest["format_version"] == "1.0.0"
+    assert manifest["format_version"] == FORMAT_VERSION
     assert manifest["sessions"] == ["table-map-rational-s3-0000", "table-map-rational-s3-0001"]
     on_disk = {
         p.relative_to(dataset).as_posix()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,7 @@ import pytest
 
 from phri_data.datasets.reader import open_dataset
 from phri_data.errors import DatasetError
+from phri_data.schema.records import FORMAT_VERSION
 
 
 def corrupt_steps(dataset: Path, session_id: str, column: str, row: int, value: float) -> Path:
@@ -60,7 +62,7 @@ def test_a_newer_major_format_version_is_refused_naming_both(dataset_copy: Path)
     obj = json.loads(manifest.read_text())
     obj["format_version"] = "2.0.0"
     manifest.write_text(json.dumps(obj))
-    with pytest.raises(DatasetError, match=r"2\.0\.0.*newer.*1\.0\.0"):
+    with pytest.raises(DatasetError, match=rf"2\.0\.0.*newer.*{re.escape(FORMAT_VERSION)}"):
         open_dataset(dataset_copy)
 
 

@@ -45,6 +45,7 @@ from phri_data.datasets.importers.session import (
 from phri_data.datasets.manifest import sha256_file, write_manifest
 from phri_data.errors import ConfigError
 from phri_data.faults import Faults
+from phri_data.provenance import current_provenance
 from phri_data.recorders.dataset_tables import write_dataset_tables
 from phri_data.recorders.record import prepare_output_dir
 from phri_data.robot.kinematics import ArmKinematics
@@ -127,8 +128,15 @@ def import_study(
         }
     }
     dataset_name = name or out.name
+    provenance = current_provenance()
     write_manifest(
-        out, name=dataset_name, generator=generator, sessions=[], files={}, faults=faults
+        out,
+        name=dataset_name,
+        generator=generator,
+        sessions=[],
+        files={},
+        provenance=provenance,
+        faults=faults,
     )
     files: dict[str, str] = {}
     corrections: list[dict[str, Any]] = []
@@ -158,6 +166,7 @@ def import_study(
         generator=generator,
         sessions=result.session_ids,
         files=files,
+        provenance=provenance,
         faults=faults,
     )
     return result

@@ -23,12 +23,14 @@ from phri_data.datasets.manifest import (
     check_relative_path,
 )
 from phri_data.errors import DatasetError
+from phri_data.provenance import FIELD as PROVENANCE
+from phri_data.provenance import provenance_problem
 from phri_data.recorders.tables import check_session_id
 from phri_data.schema.records import FORMAT_VERSION
 
 _SHA256: Final = re.compile(r"^[0-9a-f]{64}$")
 _KNOWN: Final = frozenset(
-    {"format_version", "name", "created_by", "generator", "sessions", "files"}
+    {"format_version", "name", "created_by", "generator", "sessions", "files", PROVENANCE}
 )
 
 
@@ -73,6 +75,11 @@ def lenient_manifest(dataset_dir: str | os.PathLike[str]) -> ManifestCheck:
     name = _typed(obj, "name", str, "", problems)
     created_by = _typed(obj, "created_by", str, "", problems)
     generator = _typed(obj, "generator", dict, {}, problems)
+    provenance = obj.get(PROVENANCE)
+    why = None if provenance is None else provenance_problem(provenance)
+    if why:
+        problems.append(f"field {PROVENANCE!r} {why} (dropped)")
+        provenance = None
     manifest = Manifest(
         name=name,
         generator=generator,
@@ -81,6 +88,7 @@ def lenient_manifest(dataset_dir: str | os.PathLike[str]) -> ManifestCheck:
         format_version=version,
         created_by=created_by,
         extra={k: v for k, v in obj.items() if k not in _KNOWN},
+        provenance=provenance,
     )
     return ManifestCheck(manifest, problems)
 

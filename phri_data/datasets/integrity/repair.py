@@ -21,7 +21,9 @@ In order:
    (`regenerate.session_rows`; the other rows are kept as they are).
 6. ``dataset.json`` is rewritten: re-hashed entries for the files repair wrote or validated,
    the old entry for a file it could not fix (so `verify` keeps reporting it), no entry for an
-   unsafe path (``..``, absolute) or a recovered incomplete session.
+   unsafe path (``..``, absolute) or a recovered incomplete session. ``provenance`` is kept as
+   read (the MCAPs, computed by those versions, are the source of truth; a 1.0 manifest stays
+   without); with no readable ``dataset.json`` it is the running install's.
 
 Nothing is deleted: every replaced or moved file is kept under ``DIR/.repair-backup/<n>/``
 (`repair_files.Backup`). A newer major format version is refused (nothing is touched). What
@@ -60,6 +62,7 @@ from phri_data.datasets.mcapfile.check import check_mcap
 from phri_data.datasets.mcapfile.recovery import lost_data, recover_mcap
 from phri_data.errors import DatasetError
 from phri_data.faults import Faults, Stage
+from phri_data.provenance import current_provenance
 from phri_data.recorders.tables import write_parquet
 from phri_data.schema.records import FORMAT_VERSION
 
@@ -92,7 +95,9 @@ def repair_dataset(
         raise DatasetError(f"{base / MANIFEST_NAME}: {mc.problems[0]}; repair leaves it as it is")
     if not mc.exists and not ((base / "sessions").is_dir() or (base / "tables").is_dir()):
         raise DatasetError(f"{base}: not a phri-data dataset (no {MANIFEST_NAME})")
-    manifest = mc.manifest or Manifest(name=base.name, generator={}, sessions=(), files={})
+    manifest = mc.manifest or Manifest(  # no dataset.json: every table listed is repair's
+        name=base.name, generator={}, sessions=(), files={}, provenance=current_provenance()
+    )
     state = RepairState(root=base, manifest=manifest, backup=Backup(base, faults=faults))
     if mc.exists:
         for problem in mc.problems:
@@ -241,6 +246,7 @@ def _write_manifest(s: RepairState) -> None:
         format_version=_newer(old.format_version, FORMAT_VERSION),
         created_by=old.created_by or CREATED_BY,
         extra=old.extra,
+        provenance=old.provenance,
     )
     try:
         text = json.dumps(new.to_json(), sort_keys=True, indent=2, allow_nan=False) + "\n"
