@@ -56,7 +56,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except typer.TyperException as err:
         format_message = getattr(err, "format_message", None)
         message = format_message() if callable(format_message) else str(err)
-        print(f"phri: error: {_one_line(str(message))}", file=sys.stderr)
+        print(f"phri: error: {_one_line(str(message))}{_bad_input(err)}", file=sys.stderr)
         return 2
     return int(result) if isinstance(result, int) else 0
 
@@ -67,6 +67,19 @@ def _single_threaded_blas() -> None:
     time for no wall-time gain. Worker processes inherit the setting."""
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
+
+
+def _bad_input(err: Exception) -> str:
+    """``", got 'abc'"`` when typer's type conversion (pydantic) refused a value: its own
+    message ("Input should be a valid integer ...") does not say which value."""
+    errors = getattr(err.__cause__, "errors", None)
+    if not callable(errors):
+        return ""
+    try:
+        inputs = [e["input"] for e in errors() if "input" in e]
+    except (TypeError, KeyError):
+        return ""
+    return f", got {inputs[0]!r}" if inputs else ""
 
 
 def _one_line(message: str) -> str:
