@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 
+from phri_data.datasets.executors import MAX_JOBS
 from phri_data.errors import ConfigError
 
 HELP = """Score learners on every session of a dataset (DESIGN.md §8): metrics, statistics, a Markdown report and plots.
@@ -52,7 +53,9 @@ def evaluate(
     learners: str = typer.Option("map,none", help="Comma-separated learners (phri list learners)."),
     mode: str = typer.Option("replay", help="replay or closed-loop."),
     out: Path = typer.Option(..., help="Output directory (must be empty or new)."),
-    jobs: int = typer.Option(1, help="Session × learner jobs run in parallel (process pool)."),
+    jobs: int = typer.Option(
+        1, help=f"Session × learner jobs run in parallel (process pool), 1 ≤ J ≤ {MAX_JOBS}."
+    ),
     executor: str = typer.Option(
         "process", help="process (local pool of --jobs) or ray (RAY_ADDRESS, else a local Ray)."
     ),
@@ -60,7 +63,9 @@ def evaluate(
         False, help="Report and skip invalid sessions (e.g. NaN forces) instead of stopping."
     ),
     learner_param: list[str] = typer.Option(
-        [], help="Learner setting LEARNER.KEY=VALUE (repeatable), e.g. map.mu=0.004."
+        [],
+        help="Learner setting LEARNER.KEY=VALUE (repeatable), finite and within its range, "
+        "e.g. map.mu=0.004 (0 < mu ≤ 0.1 rad/(N·m)); the error names the range.",
     ),
     combine: str = typer.Option(
         "",

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import typer
 
+from phri_data.datasets.executors import MAX_JOBS
+
 HELP = """Import real study logs (CoRL 2017 / HRI 2018 Jaco studies) as a phri-data dataset.
 
 IMPORTER is iact-corl2017 or iact-hri2018; PATH is the study's folder (src/data/experimental of abajcsy/iact_control, or the copy in ../shared/datasets). Every participant × task × method × attempt becomes sessions/<id>.mcap (the JACO2 twin animated from the logged joint angles: `rerun FILE.mcap`), plus tables/*.parquet (effort, interaction time, task cost, the weights the study robot learned) and dataset.json. The CoRL 2017 optimal demonstrations become reference sessions.
@@ -33,7 +35,7 @@ def import_logs(
         "'corl2017-p0[01]-*'.",
     ),
     overwrite: bool = typer.Option(False, help="Replace an existing dataset at --out."),
-    jobs: int = typer.Option(1, help="Sessions written in parallel."),
+    jobs: int = typer.Option(1, help=f"Sessions written in parallel, 1 ≤ J ≤ {MAX_JOBS}."),
     executor: str = typer.Option(
         "process", help="process (local pool of --jobs) or ray (RAY_ADDRESS, else a local Ray)."
     ),

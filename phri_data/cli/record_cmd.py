@@ -7,7 +7,9 @@ from pathlib import Path
 
 import typer
 
+from phri_data.datasets.executors import MAX_JOBS
 from phri_data.errors import ConfigError
+from phri_data.recorders.config import BLOCK_S, MAX_DURATION_S, MAX_SESSIONS
 
 HELP = """Simulate pHRI sessions (MuJoCo arm, simulated human, online learner) into a dataset.
 
@@ -55,19 +57,33 @@ def record(
     task: str = typer.Option(..., help="Task name (phri list tasks)."),
     learner: str = typer.Option("none", help="Learner name (phri list learners)."),
     human: str = typer.Option("rational", help="Simulated human (phri list humans)."),
-    sessions: int = typer.Option(1, help="Number of sessions (simulated participants)."),
-    seed: int = typer.Option(0, help="Base seed; session i uses SeedSequence([seed, i])."),
+    sessions: int = typer.Option(
+        1, help=f"Number of sessions (simulated participants), 1 ≤ N ≤ {MAX_SESSIONS:,}."
+    ),
+    seed: int = typer.Option(
+        0, help="Base seed, 0 ≤ S ≤ 2**63 - 1; session i uses SeedSequence((seed, i))."
+    ),
     out: Path = typer.Option(..., help="Output dataset directory (must be empty or new)."),
-    jobs: int = typer.Option(1, help="Sessions run in parallel in a local process pool."),
+    jobs: int = typer.Option(
+        1, help=f"Sessions run in parallel in a local process pool, 1 ≤ J ≤ {MAX_JOBS}."
+    ),
     executor: str = typer.Option(
         "process", help="process (local pool of --jobs) or ray (RAY_ADDRESS, else a local Ray)."
     ),
-    duration: float = typer.Option(0.0, help="Session length in s (0: the task's own, 15 s)."),
+    duration: float = typer.Option(
+        0.0,
+        help=f"Simulated seconds per session (0: the task's own, 15 s), 0.5 ≤ D ≤ "
+        f"{MAX_DURATION_S:g} in whole {BLOCK_S} s blocks (memory: ~1 MB per simulated second).",
+    ),
     human_param: list[str] = typer.Option(
-        [], help="Override a human parameter, KEY=VALUE (repeatable)."
+        [],
+        help="Override a human parameter, KEY=VALUE (repeatable), finite and within its "
+        "range, e.g. max_force_N=30 (0 < F ≤ 500 N); the error names the range.",
     ),
     learner_param: list[str] = typer.Option(
-        [], help="Learner setting, KEY=VALUE (repeatable), e.g. mu=0.004 for map."
+        [],
+        help="Learner setting, KEY=VALUE (repeatable), finite and within its range, e.g. "
+        "mu=0.004 for map (0 < mu ≤ 0.1 rad/(N·m)); the error names the range.",
     ),
     combine: str = typer.Option(
         "",

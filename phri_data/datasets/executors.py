@@ -40,6 +40,10 @@ class Executor(Protocol):
     def map_ordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[R]: ...
 
 
+MAX_JOBS = 1024
+"""Most parallel tasks: each process worker holds ~0.35 GB (MuJoCo, pinocchio, one session), so
+1024 is past any one machine's cores and memory; a Ray cluster is sized by RAY_ADDRESS anyway."""
+
 ExecutorFactory = Callable[[int], Executor]
 """``factory(jobs)`` -> an executor with at most ``jobs`` tasks running at once."""
 
@@ -48,8 +52,8 @@ EXECUTORS: Registry[ExecutorFactory] = Registry("executor", entry_point_group="p
 
 def make_executor(name: str, jobs: int) -> Executor:
     """The executor ``name`` (process, ray, ...) for ``jobs`` parallel tasks."""
-    if jobs < 1:
-        raise ConfigError(f"--jobs must be >= 1, got {jobs}")
+    if not 1 <= jobs <= MAX_JOBS:
+        raise ConfigError(f"--jobs must be between 1 and {MAX_JOBS}, got {jobs}")
     return EXECUTORS.get(name)(jobs)
 
 

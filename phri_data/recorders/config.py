@@ -16,6 +16,15 @@ from typing import Any
 from phri_data.errors import ConfigError
 
 MAX_SESSIONS = 1_000_000
+"""Most sessions in one `RecordConfig` (each is one row of sessions.parquet, kept in memory)."""
+MAX_SEED = 2**63 - 1
+"""Largest base seed: the ``seed`` column of sessions.parquet is int64."""
+BLOCK_S = 0.1
+"""Physics block (s): the loop rolls out 100 ms at a time, so a session lasts whole blocks."""
+MAX_DURATION_S = 600.0
+"""Longest session (s), 40 times the studies' 15 s. The loop holds the whole session's 1 kHz
+state in memory: about 1 MB per simulated second (measured 0.8 MB/s peak RSS: 120 B of MuJoCo
+state per step, sensors and the step table), so about 0.6 GB per parallel session at 600 s."""
 
 
 @dataclass(frozen=True)
@@ -32,7 +41,7 @@ class SessionConfig:
     vary_participants: bool = True
     human_overrides: tuple[tuple[str, float], ...] = ()
     learner_params: tuple[tuple[str, str], ...] = ()
-    block_s: float = 0.1
+    block_s: float = BLOCK_S
     hand_rate_hz: float = 100.0
     tf_rate_hz: float = 100.0
     flush_every_s: float = 1.0
@@ -62,9 +71,9 @@ class RecordConfig:
 
     def __post_init__(self) -> None:
         check_count("sessions", self.sessions, 1, MAX_SESSIONS)
-        check_count("seed", self.seed, 0, 2**63 - 1)
+        check_count("seed", self.seed, 0, MAX_SEED)
         if self.duration_s is not None:
-            check_positive("duration", self.duration_s)
+            check_duration("duration", self.duration_s)
         for key, value in self.human_overrides.items():
             if not math.isfinite(value):
                 raise ConfigError(f"--human-param {key}={value}: value must be finite")
@@ -111,7 +120,11 @@ def check_count(name: str, value: int, low: int, high: int) -> None:
         raise ConfigError(f"--{name} must be between {low} and {high}, got {value}")
 
 
-def check_positive(name: str, value: float) -> None:
-    """Raise ConfigError unless value is finite and > 0."""
-    if not math.isfinite(value) or value <= 0:
-        raise ConfigError(f"--{name} must be a finite number > 0, got {value}")
+def check_duration(name: str, value: float) -> None:
+    """Raise ConfigError unless 0 < value <= MAX_DURATION_S and value is whole BLOCK_S blocks."""
+    ok = 0 < value <= MAX_DURATION_S  # False for NaN
+    blocks = value / BLOCK_S if ok else 0.0
+    if not (ok and round(blocks) >= 1 and abs(blocks - round(blocks)) < 1e-6):
+        raise ConfigError(
+            f"--{name} must be a multiple of {BLOCK_S} s in (0, {MAX_DURATION_S:g}] s, got {value}"
+        )

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 import phri_data
-from phri_data.errors import RecorderError
+from phri_data.errors import ConfigError, RecorderError
 from phri_data.faults import NO_FAULTS, Faults
 from phri_data.humans import HUMANS, HandMotion, HandPredictor, HumanModel, in_contact
 from phri_data.humans.params import sample_participant
@@ -29,7 +29,7 @@ from phri_data.learners.context import build_learner_context
 from phri_data.learners.factory import make_learner
 from phri_data.planning.interpolation import WaypointInterpolator
 from phri_data.planning.trajectory import Trajectory
-from phri_data.recorders.config import SessionConfig
+from phri_data.recorders.config import SessionConfig, check_duration
 from phri_data.recorders.mcap_writer import SessionMcapWriter
 from phri_data.robot.description import JOINT_NAMES, urdf_text
 from phri_data.robot.kinematics import ArmKinematics
@@ -139,6 +139,7 @@ class SessionSetup:
 def build_session(config: SessionConfig) -> SessionSetup:
     """Resolve registries, seed the random streams and plan the human's preferred path."""
     task = TASKS.get(config.task)
+    check_session_duration(config, task)
     learner = make_learner(config.learner, dict(config.learner_params))
     if not learner.applies_to(task.kind):
         raise RecorderError(
@@ -174,6 +175,19 @@ def build_session(config: SessionConfig) -> SessionSetup:
         hand=hand,
         predictor=HandPredictor(dt_s=1.0 / config.hand_rate_hz),
     )
+
+
+def check_session_duration(config: SessionConfig, task: Task) -> None:
+    """A session lasts whole 100 ms blocks, at most `MAX_DURATION_S`, and at least one of the
+    task's waypoint intervals (the task cost needs two executed waypoints)."""
+    if config.duration_s is None:
+        return
+    check_duration("duration", config.duration_s)
+    if config.duration_s < task.waypoint_dt_s:
+        raise ConfigError(
+            f"--duration {config.duration_s} s: task {task.name!r} needs at least "
+            f"{task.waypoint_dt_s} s (two of its waypoints, for the task cost)"
+        )
 
 
 def human_preferred_path(
