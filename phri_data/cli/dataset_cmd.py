@@ -73,6 +73,9 @@ Example:
   phri dataset split runs/cup --by learner --out runs/cup-by-learner
 """
 
+MAX_TABLE_ROWS = 1_000_000
+"""Most rows `sql` prints as an aligned table (its text is built in memory; --csv writes all)."""
+
 app = typer.Typer(
     help=HELP,
     no_args_is_help=True,
@@ -142,15 +145,18 @@ def sql(
     query: str = typer.Argument(..., help="One SELECT statement over the views."),
     as_csv: bool = typer.Option(False, "--csv", help="Print CSV instead of a table."),
     parquet: Path | None = typer.Option(None, "--parquet", help="Write the result to this file."),
-    limit: int = typer.Option(100, help="Rows shown in the table (all rows in --csv/--parquet)."),
+    limit: int = typer.Option(
+        100,
+        help=f"Rows shown in the table, 1 ≤ N ≤ {MAX_TABLE_ROWS:,} (all rows in --csv/--parquet).",
+    ),
     overwrite: bool = typer.Option(False, help="Replace an existing --parquet file."),
 ) -> None:
     from phri_data.datasets.sql import csv_rows, format_table, run_query
 
     if as_csv and parquet is not None:
         raise ConfigError("--csv and --parquet exclude each other")
-    if limit < 1:
-        raise ConfigError(f"--limit must be >= 1, got {limit}")
+    if not 1 <= limit <= MAX_TABLE_ROWS:
+        raise ConfigError(f"--limit must be between 1 and {MAX_TABLE_ROWS}, got {limit}")
     if parquet is not None:
         _check_parquet_out(parquet, dataset, overwrite)
     table = run_query(dataset, query)

@@ -40,10 +40,13 @@ def view(
     serve: bool = typer.Option(False, help="Serve the web viewer (127.0.0.1) and print its URL."),
     bind: str = typer.Option("127.0.0.1", help="Address --serve binds to."),
     web_port: int = typer.Option(
-        9090, help="HTTP port of the web viewer (--serve); 0 picks a free port."
+        9090, min=0, max=65535, help="HTTP port of the web viewer (--serve); 0 picks a free port."
     ),
     grpc_port: int = typer.Option(
-        9876, help="gRPC port the web viewer reads from (--serve); 0 picks a free port."
+        9876,
+        min=0,
+        max=65535,
+        help="gRPC port the web viewer reads from (--serve); 0 picks a free port.",
     ),
 ) -> None:
     from phri_data.viz import serve as server

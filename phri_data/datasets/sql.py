@@ -84,7 +84,7 @@ def check_select(con: duckdb.DuckDBPyConnection, sql: str) -> None:
 def format_table(table: pa.Table, limit: int = 100) -> str:
     """Aligned text of the first ``limit`` rows (floats to 6 significant digits, lists inline)."""
     names = table.column_names
-    shown = table.slice(0, limit).to_pylist()
+    shown = table.slice(0, max(0, min(limit, table.num_rows))).to_pylist()  # no int64 overflow
     cells = [[_cell(row[n]) for n in names] for row in shown]
     head, *body = aligned_lines([names, *cells])
     widths = [max([len(n), *(len(r[i]) for r in cells)]) for i, n in enumerate(names)]
