@@ -29,14 +29,29 @@ from phri_data.planning.trajectory import Trajectory
 
 SIM_MU_RAD_PER_NM = 0.002
 """Deformation step μ used by default in simulation (see the module docstring)."""
+MAX_MU_RAD_PER_NM = 0.1
+"""Largest μ accepted: ten times the study's 0.01, where one 8 N·m threshold sample already
+moves the next waypoints by ~0.8 rad."""
+MAX_N_DEFORM = 100
+"""Largest deformation window (waypoints; a study plan has 31 and the window stops at the goal):
+`deformation_vector` solves an n × n system at every interaction sample, O(n³)."""
 
 
 def check_deformation_settings(name: str, mu: float, n_deform: int) -> None:
     """Raise `LearnerError` naming the learner, parameter and value for a bad μ or n."""
-    if not np.isfinite(mu) or mu <= 0:
-        raise LearnerError(f"{name}: deformation step mu must be > 0 rad/(N·m), got {mu}")
-    if isinstance(n_deform, bool) or not isinstance(n_deform, int) or n_deform < 1:
-        raise LearnerError(f"{name}: n_deform must be an integer >= 1, got {n_deform!r}")
+    number = isinstance(mu, int | float | np.floating) and not isinstance(mu, bool)
+    if not (number and 0 < mu <= MAX_MU_RAD_PER_NM):  # NaN fails the comparison
+        raise LearnerError(
+            f"{name}: deformation step mu must be in (0, {MAX_MU_RAD_PER_NM}] rad/(N·m), got {mu!r}"
+        )
+    if (
+        isinstance(n_deform, bool)
+        or not isinstance(n_deform, int)
+        or not 1 <= n_deform <= MAX_N_DEFORM
+    ):
+        raise LearnerError(
+            f"{name}: n_deform must be an integer in [1, {MAX_N_DEFORM}], got {n_deform!r}"
+        )
 
 
 def deform_rest_of_plan(

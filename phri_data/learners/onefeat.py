@@ -74,6 +74,11 @@ class OneFeatureLearner(MapLearner):
     ) -> None:
         check_deformation_settings(self.name, mu, n_deform)
         super().__init__(mu=mu, n_deform=n_deform)
+        if feature_ranges is not None and not isinstance(feature_ranges, Mapping):
+            raise LearnerError(
+                f"{self.name}: feature_ranges must be a mapping feature -> range (set from "
+                f"Python, not the command line), got {feature_ranges!r}"
+            )
         ranges = dict(feature_ranges or {})
         for key, value in ranges.items():
             if not isinstance(key, str) or not np.isfinite(value) or value <= 0:

@@ -45,6 +45,7 @@ No randomness is used (the rng passed to reset is not drawn from).
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -68,6 +69,9 @@ DEFAULT_REPLAN_TOL = 0.01
 """Replan when E_b[θ_i] moved by more than this fraction of θ_max,i since the last plan."""
 MAX_GRID_POINTS = 100_000
 """Largest belief grid accepted (n_grid ** number of free weights)."""
+MAX_BETA = 1e6
+"""Largest rationality β: far past a hard argmax already (the default is 12 to 24), and small
+enough that β θ ΔΦ stays finite in the log posterior."""
 
 
 class QmdpLearner:
@@ -91,14 +95,24 @@ class QmdpLearner:
         replan_tol: float = DEFAULT_REPLAN_TOL,
     ) -> None:
         check_deformation_settings(self.name, mu, n_deform)
-        if isinstance(n_grid, bool) or not isinstance(n_grid, int) or n_grid < 2:
-            raise LearnerError(f"{self.name}: n_grid must be an integer >= 2, got {n_grid!r}")
-        if beta is not None and not (np.isfinite(beta) and beta > 0):
-            raise LearnerError(f"{self.name}: beta must be > 0 (or None), got {beta}")
-        if not (np.isfinite(switch_prob) and 0.0 < switch_prob <= 1.0):
-            raise LearnerError(f"{self.name}: switch_prob must be in (0, 1], got {switch_prob}")
-        if not (np.isfinite(replan_tol) and replan_tol >= 0.0):
-            raise LearnerError(f"{self.name}: replan_tol must be >= 0, got {replan_tol}")
+        if (
+            isinstance(n_grid, bool)
+            or not isinstance(n_grid, int)
+            or not 2 <= n_grid <= MAX_GRID_POINTS
+        ):
+            raise LearnerError(
+                f"{self.name}: n_grid must be an integer in [2, {MAX_GRID_POINTS}], got {n_grid!r}"
+            )
+        if beta is not None and not (_is_number(beta) and 0 < beta <= MAX_BETA):
+            raise LearnerError(
+                f"{self.name}: beta must be in (0, {MAX_BETA:g}] (or None), got {beta!r}"
+            )
+        if not (_is_number(switch_prob) and 0.0 < switch_prob <= 1.0):
+            raise LearnerError(f"{self.name}: switch_prob must be in (0, 1], got {switch_prob!r}")
+        if not (_is_number(replan_tol) and 0.0 <= replan_tol < math.inf):
+            raise LearnerError(
+                f"{self.name}: replan_tol must be finite and >= 0, got {replan_tol!r}"
+            )
         self.mu = mu
         self.n_deform = n_deform
         self.n_grid = n_grid
@@ -260,3 +274,8 @@ class QmdpLearner:
 
 def _as_list(values: Array | None) -> list[float] | None:
     return None if values is None else [float(v) for v in values]
+
+
+def _is_number(value: object) -> bool:
+    """A real number (int or float, not bool); NaN and inf still need a range check."""
+    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)

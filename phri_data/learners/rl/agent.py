@@ -70,6 +70,12 @@ COMBINE_MODES = ("reward-shaping", "q-augmentation", "action-biasing", "control-
 LENGTH_SCALES = np.array([0.25] * 3 + [0.25] * 3 + [10.0] * 3 + [5.0] * 3)
 """GP length scales of z = [p (m), v (m/s), â_h (N), a (N)]."""
 MIN_REWARD_RATE = 0.01
+MAX_BETA = 1.0
+"""Largest human weight β (N⁻²), 200 times the default: β (40 N)² = 1600 per step already
+outweighs the task reward (~2) a thousandfold, and β r_human stays finite."""
+MIN_GP_STD, MAX_GP_STD = 1e-3, 1e3
+"""Range of the GP's signal_std and noise_std (units of Q, a return of O(10)): squared, they
+stay far from float64 underflow and overflow in the kernel matrix."""
 
 
 @dataclass(frozen=True)
@@ -100,7 +106,7 @@ class GPQSettings:
             raise LearnerError(
                 f"{name}: combine must be one of {', '.join(COMBINE_MODES)}, got {self.combine!r}"
             )
-        _in(name, "beta", self.beta, 0.0, math.inf, low_open=False)
+        _in(name, "beta", self.beta, 0.0, MAX_BETA, low_open=False)
         _in(name, "gamma", self.gamma, 0.0, 1.0, low_open=False, high_open=True)
         _in(name, "learning_rate", self.learning_rate, 0.0, 1.0)
         _in(name, "alpha", self.alpha, -1.0, 10.0, low_open=False)
@@ -110,6 +116,8 @@ class GPQSettings:
         _in(name, "share_probability", self.share_probability, 0.0, 1.0, low_open=False)
         _in(name, "max_force_N", self.max_force_N, 0.0, 1e4)
         _in(name, "dt_s", self.dt_s, 0.0, 10.0)
+        _in(name, "signal_std", self.signal_std, MIN_GP_STD, MAX_GP_STD, low_open=False)
+        _in(name, "noise_std", self.noise_std, MIN_GP_STD, MAX_GP_STD, low_open=False)
         if (
             isinstance(self.levels, bool)
             or not isinstance(self.levels, int)

@@ -46,29 +46,39 @@ Array = NDArray[np.float64]
 Number = float | int | str
 
 
+MAX_COAST_STEPS = 100
+"""Longest coast of the reference (RL steps of 0.1 s: 10 s); one IK solve per step per sample."""
+MAX_SPEED_M_S = 10.0
+"""Largest speed cap (m/s), 20 times the default 0.5; it only limits the reference."""
+ARM_REACH_M = 1.0
+"""Bound on |min_height_m| (m): the JACO2 reaches about 0.9 m from its base, so a floor
+further away leaves no reachable reference."""
+GPQ_FLOAT_SETTINGS = (
+    "beta",
+    "gamma",
+    "learning_rate",
+    "alpha",
+    "lam",
+    "sigma_min_N",
+    "epsilon",
+    "share_probability",
+    "novelty_tol",
+    "signal_std",
+    "noise_std",
+)
+"""`GPQSettings` fields a user may set as numbers (the force limit and step come from the task)."""
+GPQ_INT_SETTINGS = ("levels", "budget")
+
+
 def gpq_settings(name: str, max_force_N: float, dt_s: float, **params: Any) -> GPQSettings:
     """`GPQSettings` from keyword parameters given as numbers or text (learner `name`)."""
-    floats = (
-        "beta",
-        "gamma",
-        "learning_rate",
-        "alpha",
-        "lam",
-        "sigma_min_N",
-        "epsilon",
-        "share_probability",
-        "novelty_tol",
-        "signal_std",
-        "noise_std",
-    )
-    ints = ("levels", "budget")
     values: dict[str, Any] = {}
     for key, value in params.items():
         if key == "combine":
             values[key] = str(value)
-        elif key in floats:
+        elif key in GPQ_FLOAT_SETTINGS:
             values[key] = as_float(name, key, value)
-        elif key in ints:
+        elif key in GPQ_INT_SETTINGS:
             values[key] = as_int(name, key, value)
         else:
             raise LearnerError(f"{name}: unknown parameter {key!r}")
@@ -79,6 +89,8 @@ class CollaborativeRLLearner:
     """Session plumbing shared by `gp-q` and `hierarchical` (see the module docstring)."""
 
     name = "collaborative-rl"
+    extra_settings = ("combine", *GPQ_FLOAT_SETTINGS, *GPQ_INT_SETTINGS)
+    """Settings read from ``**gpq_params`` (`phri_data.learners.factory.learner_settings`)."""
 
     def __init__(
         self,
@@ -90,10 +102,20 @@ class CollaborativeRLLearner:
         self.coast_steps = as_int(self.name, "coast_steps", coast_steps)
         self.max_speed_m_s = as_float(self.name, "max_speed_m_s", max_speed_m_s)
         self.min_height_m = as_float(self.name, "min_height_m", min_height_m)
-        if self.coast_steps < 1:
-            raise LearnerError(f"{self.name}: coast_steps must be >= 1, got {coast_steps!r}")
-        if self.max_speed_m_s <= 0:
-            raise LearnerError(f"{self.name}: max_speed_m_s must be > 0, got {max_speed_m_s!r}")
+        if not 1 <= self.coast_steps <= MAX_COAST_STEPS:
+            raise LearnerError(
+                f"{self.name}: coast_steps must be in [1, {MAX_COAST_STEPS}], got {coast_steps!r}"
+            )
+        if not 0 < self.max_speed_m_s <= MAX_SPEED_M_S:
+            raise LearnerError(
+                f"{self.name}: max_speed_m_s must be in (0, {MAX_SPEED_M_S:g}] m/s, "
+                f"got {max_speed_m_s!r}"
+            )
+        if not -ARM_REACH_M <= self.min_height_m <= ARM_REACH_M:
+            raise LearnerError(
+                f"{self.name}: min_height_m must be in [-{ARM_REACH_M:g}, {ARM_REACH_M:g}] m, "
+                f"got {min_height_m!r}"
+            )
         self._gpq_params = dict(gpq_params)
         # validate now (with a nominal force limit and step); reset() rebuilds with the task's
         self.settings = gpq_settings(self.name, 30.0, 0.1, **self._gpq_params)

@@ -45,6 +45,18 @@ from phri_data.tasks.collaborative import CollaborativeTask, impedance_step
 
 Array = NDArray[np.float64]
 
+MIN_TAU_FRACTION = 0.05
+"""Shortest DMP, as a fraction of the task duration (0.4–0.5 s, four RL steps)."""
+MAX_SIGMA = 1e3
+"""Largest PoWER exploration (DMP weight units): the default 30 moves the path 3–11 cm, 1e3
+about 1–4 m, past the arm's reach."""
+MAX_KP_N_PER_M, MAX_KD_NS_PER_M = 1e4, 1e3
+"""Tracking gains (N/m, N·s/m) up to the simulated humans' spring and damper limits; the force
+is clipped to ±30 N anyway."""
+MAX_COUNTS = {"n_basis": 100, "n_iterations": 1000, "rollouts_per_iteration": 100, "n_best": 1000}
+"""Integer settings' upper bounds: PoWER runs n_iterations × rollouts_per_iteration rollouts in
+`reset` (the default 30 × 8 takes ~0.5 s, the bound ~200 s); n_basis DMP weights per axis."""
+
 
 def batch_human_force(task: CollaborativeTask, states: Array, t_s: float) -> Array:
     """`CollaborativeTask.human_force` for a batch of states (K, 6): forces (K, 3) N."""
@@ -92,16 +104,22 @@ class HierarchicalLearner(CollaborativeRLLearner):
         self.n_best = as_int(n, "n_best", n_best)
         self.kp_N_per_m = as_float(n, "kp_N_per_m", kp_N_per_m)
         self.kd_Ns_per_m = as_float(n, "kd_Ns_per_m", kd_Ns_per_m)
-        if not 0.0 < self.tau_fraction <= 10.0:
-            raise LearnerError(f"{n}: tau_fraction must be in (0, 10], got {tau_fraction!r}")
-        for key in ("sigma", "kp_N_per_m"):
-            if getattr(self, key) <= 0:
-                raise LearnerError(f"{n}: {key} must be > 0, got {getattr(self, key)!r}")
-        if self.kd_Ns_per_m < 0:
-            raise LearnerError(f"{n}: kd_Ns_per_m must be >= 0, got {kd_Ns_per_m!r}")
-        for key in ("n_basis", "n_iterations", "rollouts_per_iteration", "n_best"):
-            if getattr(self, key) < 1:
-                raise LearnerError(f"{n}: {key} must be >= 1, got {getattr(self, key)!r}")
+        if not MIN_TAU_FRACTION <= self.tau_fraction <= 10.0:
+            raise LearnerError(
+                f"{n}: tau_fraction must be in [{MIN_TAU_FRACTION}, 10], got {tau_fraction!r}"
+            )
+        for key, high in (("sigma", MAX_SIGMA), ("kp_N_per_m", MAX_KP_N_PER_M)):
+            if not 0 < getattr(self, key) <= high:
+                raise LearnerError(
+                    f"{n}: {key} must be in (0, {high:g}], got {getattr(self, key)!r}"
+                )
+        if not 0 <= self.kd_Ns_per_m <= MAX_KD_NS_PER_M:
+            raise LearnerError(
+                f"{n}: kd_Ns_per_m must be in [0, {MAX_KD_NS_PER_M:g}], got {kd_Ns_per_m!r}"
+            )
+        for key, top in MAX_COUNTS.items():
+            if not 1 <= getattr(self, key) <= top:
+                raise LearnerError(f"{n}: {key} must be in [1, {top}], got {getattr(self, key)!r}")
         self.dmp_: DMP | None = None
         self.weights_: Array | None = None
         self.power_: PoWERResult | None = None
