@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Final
 
@@ -92,21 +92,7 @@ def bootstrap_ci(
         return None
     if np.ptp(x) == 0.0:
         return float(x[0]), float(x[0])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        res = stats.bootstrap(
-            (x,),
-            np.mean,
-            n_resamples=n_resamples,
-            confidence_level=confidence,
-            method="BCa",
-            vectorized=True,
-            rng=np.random.default_rng(seed),
-        )
-    low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
-    if not (math.isfinite(low) and math.isfinite(high)):
-        return None
-    return low, high
+    return _bca((x,), np.mean, False, seed, n_resamples, confidence)
 
 
 def paired_ratio_ci(
@@ -138,12 +124,24 @@ def paired_ratio_ci(
             out: Array = b_.mean(axis=axis) / x_.mean(axis=axis)
         return out
 
+    return _bca((b, x), ratio, True, seed, n_resamples, confidence)
+
+
+def _bca(
+    samples: tuple[Array, ...],
+    statistic: Callable[..., Any],
+    paired: bool,
+    seed: int,
+    n_resamples: int,
+    confidence: float,
+) -> tuple[float, float] | None:
+    """`scipy.stats.bootstrap` BCa interval of a vectorised `statistic`; None if not finite."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res = stats.bootstrap(
-            (b, x),
-            ratio,
-            paired=True,
+            samples,
+            statistic,
+            paired=paired,
             n_resamples=n_resamples,
             confidence_level=confidence,
             method="BCa",

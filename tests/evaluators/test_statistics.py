@@ -11,6 +11,7 @@ from phri_data.evaluators.statistics import (
     bootstrap_ci,
     describe,
     iqm,
+    paired_ratio_ci,
     paired_test,
     rm_anova,
     summary_rows,
@@ -168,3 +169,18 @@ def test_summary_rows_per_task_learner_metric_with_baseline_tests() -> None:
     assert learned["wilcoxon_p"] == pytest.approx(2.0 / 2**6)
     assert learned["anova_learners"] == "map,none" and learned["anova_n"] == 6
     assert learned["anova_F"] == pytest.approx(learned["t_stat"] ** 2)
+
+
+def test_paired_ratio_ci_resamples_pairs_and_brackets_the_ratio_of_means() -> None:
+    rng = np.random.default_rng(11)
+    scale = rng.uniform(1.0, 100.0, 12)  # participants differ in scale; pairs share it
+    baseline, learned = 3.0 * scale, scale * rng.uniform(0.9, 1.1, 12)
+    ci = paired_ratio_ci(baseline, learned)
+    assert ci is not None
+    ratio = baseline.mean() / learned.mean()
+    assert ci[0] < ratio < ci[1]
+    assert ci[1] - ci[0] < 0.5  # pairing removes the scale spread: a tight interval
+    assert paired_ratio_ci([2.0, 2.0], [1.0, 1.0]) == (2.0, 2.0)
+    assert paired_ratio_ci([2.0], [1.0]) is None
+    with pytest.raises(ValueError, match="differ in shape"):
+        paired_ratio_ci([1.0, 2.0], [1.0, 2.0, 3.0])
