@@ -10,7 +10,6 @@ from typing import Any
 
 import pytest
 from bad_corpus import edit_manifest
-from corpus_source import map_source, small_source
 
 from phri_data.cli.main import main
 from phri_data.datasets.info import dataset_info, info_lines
@@ -31,16 +30,6 @@ from phri_data.provenance import (
 
 OLD_NUMPY = {"python": "3.11.0", "packages": {**current_provenance()["packages"], "numpy": "1.0.0"}}
 """The running install's entry with another numpy (as if recorded elsewhere)."""
-
-
-@pytest.fixture(scope="module")
-def small(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return small_source(tmp_path_factory)
-
-
-@pytest.fixture(scope="module")
-def mapped(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return map_source(tmp_path_factory)
 
 
 def _copy(src: Path, dst: Path, provenance: Any = "keep") -> Path:

@@ -10,7 +10,6 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 from bad_corpus import S0, S1, rehash, set_value, tree_hashes
-from corpus_source import map_source, small_source
 
 from phri_data.datasets import manifest as mf
 from phri_data.datasets.info import dataset_info, info_lines
@@ -19,16 +18,6 @@ from phri_data.datasets.merge import merge_datasets, split_dataset, split_key
 from phri_data.datasets.sql import EFFORT_PER_LEARNER_AND_TASK, format_table, run_query
 from phri_data.errors import ConfigError, DatasetError
 from phri_data.schema.records import FORMAT_VERSION
-
-
-@pytest.fixture(scope="module")
-def small(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return small_source(tmp_path_factory)
-
-
-@pytest.fixture(scope="module")
-def mapped(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return map_source(tmp_path_factory)
 
 
 def test_info_summarises_without_opening_mcaps(small: Path, tmp_path: Path) -> None:
