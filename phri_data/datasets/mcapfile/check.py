@@ -28,30 +28,23 @@ import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-import numpy as np
 from mcap.opcode import Opcode
 from mcap.reader import SeekingReader
-from mcap.records import Attachment, Chunk, ChunkIndex, Footer, Header, Metadata
+from mcap.records import Attachment, Footer, Header, Metadata
 from mcap.summary import Summary
 
+from phri_data.datasets.mcapfile.chunk_check import check_chunk
 from phri_data.datasets.mcapfile.records import (
     FOOTER_BYTES,
-    HEAD,
     MAGIC,
-    MESSAGE_FIELDS,
     Buffer,
     BufferStream,
-    chunk_data,
-    chunk_records,
     guard,
     parse_as,
     span_at,
 )
 from phri_data.errors import DatasetError
 
-_INDEX_HEAD = struct.Struct("<HI")
-_HEAD_BYTES = np.array([0, *range(1, 9), 9, 10, *range(15, 23)])
-"""Bytes of a Message record checked against its index: opcode, length, channel id, log time."""
 _REPAIR_HINT = "`phri dataset repair` rebuilds it from its readable chunks"
 
 
@@ -113,7 +106,7 @@ def check_mcap(
     spans = []
     for ci in summary.chunk_indexes:
         try:
-            chunk = _check_chunk(buf, where, ci.chunk_start_offset, ci)
+            chunk = check_chunk(buf, where, ci.chunk_start_offset, ci)
         except DatasetError as err:
             bad_chunks += 1
             out.problems.append(str(err).removeprefix(f"{where}: "))
@@ -214,199 +207,6 @@ def _check_topics(found: Mapping[str, str], expected: Mapping[str, str], out: Mc
     extra = sorted(set(found) - set(expected))
     if extra:
         out.problems.append(f"unexpected channels {extra}")
-
-
-@dataclass
-class _ChunkFindings:
-    """What `_check_chunk` found in one chunk: messages per channel, the log time span (ns) of
-    the messages (None: no message) and problems that leave the chunk readable."""
-
-    counts: dict[int, int]
-    span: tuple[int, int] | None
-    problems: list[str]
-
-
-def _check_chunk(buf: Buffer, where: str, offset: int, ci: ChunkIndex) -> _ChunkFindings:
-    """Check the chunk at ``offset`` against its ChunkIndex ``ci``; DatasetError naming the
-    first problem that leaves its records unreadable.
-
-    Every MessageIndex entry must point at a Message record of its channel and log time, every
-    Message record in the chunk must be listed exactly once, the MessageIndex records must lie in
-    the chunk's message index section, and message_start_time / message_end_time (ChunkIndex and
-    Chunk record) must be the earliest / latest log time of the messages inside.
-    """
-    length = ci.chunk_length
-    label = f"chunk at byte {offset}"
-    span = span_at(buf, offset)
-    if span is None or span.opcode != Opcode.CHUNK or span.end - span.offset != length:
-        raise DatasetError(f"{where}: {label}: no chunk record of {length} bytes there")
-    chunk = parse_as(buf, span, where, Chunk)
-    data = chunk_data(chunk, f"{where}: {label}")
-    problems = []
-    section = (span.end, span.end + ci.message_index_length)
-    parts, channels = [np.empty((0, 2), "<u8")], [np.empty(0, np.uint16)]
-    for ch, index_offset in ci.message_index_offsets.items():
-        entries, index_end = _message_index(buf, where, index_offset, ch)
-        if not section[0] <= index_offset < index_end <= section[1]:
-            problems.append(
-                f"{label}: message index of channel {ch} at byte {index_offset} lies outside "
-                f"the chunk's message index section (bytes {section[0]}..{section[1]})"
-            )
-        parts.append(entries)
-        channels.append(np.full(len(entries), ch, np.uint16))
-    entries, chans = np.concatenate(parts), np.concatenate(channels)
-    if _index_is_exact(data, entries, chans):
-        counts = dict(zip(*np.unique(chans, return_counts=True), strict=True))
-        found = _ChunkFindings({int(c): int(k) for c, k in counts.items()}, None, problems)
-        if entries.size:
-            found.span = (int(entries[:, 0].min()), int(entries[:, 0].max()))
-    else:  # compare with every Message record of the chunk
-        found = _index_against_records(data, where, label, entries, chans)
-        found.problems[:0] = problems
-    problem = _time_problem(
-        found.span,
-        (ci.message_start_time, ci.message_end_time),
-        (chunk.message_start_time, chunk.message_end_time),
-    )
-    if problem:
-        found.problems.append(f"{label}: {problem}")
-    return found
-
-
-def _index_is_exact(data: bytes, entries: np.ndarray, chans: np.ndarray) -> bool:
-    """True when the (K, 2) [log time, offset] ``entries`` of channels ``chans`` (K,) list
-    every Message record of chunk ``data`` exactly once, each with its channel and log time.
-
-    Vectorised: the indexed records are checked at their offsets, and only the gaps between
-    them (e.g. Schema and Channel records) are walked record by record."""
-    offs = entries[:, 1]
-    if offs.size and int(offs.max()) + HEAD.size + MESSAGE_FIELDS.size > len(data):
-        return False
-    # opcode, record length, channel id and log time of every indexed record
-    head = np.frombuffer(data, np.uint8)[offs.astype(np.int64)[:, None] + _HEAD_BYTES]
-    # channel ids and log times compared byte-wise (little-endian, as stored): no copies
-    said = np.ascontiguousarray(entries, "<u8").view(np.uint8).reshape(-1, 16)[:, :8]
-    if (
-        not (head[:, 0] == Opcode.MESSAGE).all()
-        or not (head[:, 9:11] == chans.astype("<u2").view(np.uint8).reshape(-1, 2)).all()
-        or not (head[:, 11:19] == said).all()
-    ):
-        return False
-    lengths = head[:, 1:9].copy().view("<u8")[:, 0]
-    if not (lengths <= len(data)).all():
-        return False
-    order = np.argsort(offs, kind="stable")
-    starts = offs[order].astype(np.int64)
-    ends = starts + HEAD.size + lengths[order].astype(np.int64)
-    if ends.size and (int(ends[-1]) > len(data) or bool((ends[:-1] > starts[1:]).any())):
-        return False  # an entry listed twice, or one pointing inside another record
-    gap_lo, gap_hi = np.r_[0, ends], np.r_[starts, len(data)]
-    gaps = gap_hi > gap_lo
-    for lo, hi in zip(gap_lo[gaps].tolist(), gap_hi[gaps].tolist(), strict=True):
-        pos = lo
-        while pos < hi:
-            if pos + HEAD.size > hi:
-                return False
-            op, n = HEAD.unpack_from(data, pos)
-            if op == Opcode.MESSAGE or pos + HEAD.size + n > hi:
-                return False  # a message no index lists, or records that do not line up
-            pos += HEAD.size + n
-    return True
-
-
-def _index_against_records(
-    data: bytes, where: str, label: str, entries: np.ndarray, chans: np.ndarray
-) -> _ChunkFindings:
-    """Walk every record of chunk ``data`` and compare its Message records with the index
-    ``entries`` (K, 2) [log time, offset] of channels ``chans`` (K,): one problem per channel."""
-    truth: dict[tuple[int, int], int] = {}  # (offset, channel) -> log time
-    for rec in chunk_records(data, f"{where}: {label}"):
-        if rec.opcode == Opcode.MESSAGE:
-            if rec.length < MESSAGE_FIELDS.size:
-                raise DatasetError(
-                    f"{where}: {label}: message record at chunk byte "
-                    f"{rec.body - HEAD.size} is too short"
-                )
-            ch, _, t, _ = MESSAGE_FIELDS.unpack_from(data, rec.body)
-            truth[(rec.body - HEAD.size, ch)] = t
-    found = _ChunkFindings({}, None, [])
-    for (_, ch), _t in truth.items():
-        found.counts[ch] = found.counts.get(ch, 0) + 1
-    if truth:
-        found.span = (min(truth.values()), max(truth.values()))
-    listed: dict[tuple[int, int], int] = {}
-    wrong: dict[int, list[tuple[int, int]]] = {}
-    twice: dict[int, list[tuple[int, int]]] = {}
-    for (t, off), ch in zip(entries.tolist(), chans.tolist(), strict=True):
-        key = (off, ch)
-        if truth.get(key) != t:
-            wrong.setdefault(ch, []).append((off, t))
-        elif key in listed:
-            twice.setdefault(ch, []).append((off, t))
-        listed[key] = t
-    missed: dict[int, list[tuple[int, int]]] = {}
-    for (off, ch), t in truth.items():
-        if (off, ch) not in listed:
-            missed.setdefault(ch, []).append((off, t))
-    for ch in sorted(set(wrong) | set(twice) | set(missed)):
-        said = []
-        for what, found_here in (
-            ("lists {} pointing at no message of that channel and log time", wrong),
-            ("lists {} twice", twice),
-            ("misses {}", missed),
-        ):
-            if ch in found_here:
-                off, t = found_here[ch][0]
-                n = len(found_here[ch])
-                noun = (
-                    ("1 entry" if n == 1 else f"{n} entries")
-                    if found_here is wrong
-                    else ("1 message" if n == 1 else f"{n} messages")
-                )
-                said.append(f"{what.format(noun)} (the first: log time {t} at chunk byte {off})")
-        found.problems.append(f"{label}: message index of channel {ch} {' and '.join(said)}")
-    return found
-
-
-def _time_problem(
-    span: tuple[int, int] | None, index: tuple[int, int], record: tuple[int, int]
-) -> str | None:
-    """What is wrong with a chunk's (message_start_time, message_end_time) in its ChunkIndex
-    and Chunk record, given the (first, last) log time of its messages (None: no message, when
-    the MCAP spec wants both times 0); ns."""
-    actual = span or (0, 0)
-    said = {"ChunkIndex": index, "Chunk record": record}
-    wrong = {who: times for who, times in said.items() if times != actual}
-    if not wrong:
-        return None
-    parts = []
-    for times in dict.fromkeys(wrong.values()):
-        who = " and ".join(w for w, t in wrong.items() if t == times)
-        fields = [
-            f"{name} {v}"
-            for name, v, a in zip(
-                ("message_start_time", "message_end_time"), times, actual, strict=True
-            )
-            if v != a
-        ]
-        verb = "say" if " and " in who else "says"
-        parts.append(f"{who} {verb} {' and '.join(fields)}")
-    what = f"log times {actual[0]}..{actual[1]} ns" if span else "no message"
-    return f"{'; '.join(parts)}, but the chunk holds {what}"
-
-
-def _message_index(buf: Buffer, where: str, offset: int, channel: int) -> tuple[np.ndarray, int]:
-    """(K, 2) uint64 [log time, offset in chunk] entries of the MessageIndex at ``offset``, and
-    the offset just after that record."""
-    span = span_at(buf, offset)
-    if span is None or span.opcode != Opcode.MESSAGE_INDEX or span.length < _INDEX_HEAD.size:
-        raise DatasetError(f"{where}: no message index record at byte {offset}")
-    ch, size = _INDEX_HEAD.unpack_from(buf, span.body)
-    if ch != channel or size % 16 or _INDEX_HEAD.size + size != span.length:
-        raise DatasetError(f"{where}: message index at byte {offset} is malformed")
-    start = span.body + _INDEX_HEAD.size
-    entries = np.frombuffer(buf, dtype="<u8", count=size // 8, offset=start).reshape(-1, 2)
-    return entries, span.end
 
 
 def _check_metadata_and_attachments(
