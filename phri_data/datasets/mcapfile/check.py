@@ -12,7 +12,7 @@ without decoding a single message payload:
 * every chunk's message_start_time / message_end_time (ChunkIndex and Chunk record) are the
   first / last log time of the messages inside (what Foxglove's indexed reader insists on), and
   the Statistics record's time range is that of all chunks;
-* channels and schema names against an expected topic table (e.g. DESIGN.md §9's `TOPICS`);
+* channels and schema names against an expected topic table (e.g. `phri_data.schema.topics.TOPICS`);
 * the Metadata records (returned, for session checks) and the attachments' CRCs.
 
 Problems are returned as one-line strings (no exception for a bad file); the function raises
