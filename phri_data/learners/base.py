@@ -54,6 +54,13 @@ class LearnerContext:
     optimal trajectory under θ from (t_start, q_start) to the goal over the rest of the task's
     waypoint grid (None: the task's start configuration at t = 0); an optional fourth argument
     ``warm`` (a Trajectory) warm-starts the optimiser.
+
+    The learner profile (`phri_data.learners.profiles`) that built the context fixes how a
+    correction is turned into an update: ``profile`` its name; ``theta_min`` (F,) the lower
+    clip of the weights; ``mu_rad_per_nm`` the default deformation step μ of the learners that
+    deform (their ``mu`` setting overrides it); ``deform(plan, obs, mu, n)`` -> (ξ_R (W', 7),
+    ξ_H Trajectory (W',)) over which ΔΦ = Φ(ξ_H) − Φ(ξ_R) is taken, or None when the profile
+    makes no update at this sample (e.g. the end of the plan).
     """
 
     task_name: str
@@ -66,6 +73,10 @@ class LearnerContext:
     duration_s: float
     features: Callable[[Array], Array]
     plan: Callable[..., Trajectory]
+    profile: str
+    theta_min: Array
+    mu_rad_per_nm: float
+    deform: Callable[[Trajectory, Observation, float, int], tuple[Array, Trajectory] | None]
 
 
 class Learner(Protocol):

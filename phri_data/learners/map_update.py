@@ -2,18 +2,22 @@
 
 At every interaction sample with sensed human torque u_H (7,) N·m:
 
-1. deform the rest of the current plan, ξ_H = ξ_R + μ H u_H over the next n = 5 waypoints
-   (`phri_data.planning.deformation`);
+1. deform the current plan, ξ_H = ξ_R + μ H u_H over n = 5 waypoints
+   (`phri_data.planning.deformation`), the window and ξ_R chosen by the context's learner
+   profile (`phri_data.learners.profiles`: ``dense`` the rest of the plan after the current
+   state, ``corl2017`` the study's index rule on its upsampled plan, no update past its end);
 2. update in this package's cost form (the planner minimises θᵀΦ), exactly as the study code:
    θ ← θ − α (Φ(ξ_H) − Φ(ξ_R)), with the efficiency weight fixed at 1 and the task weights
-   clipped to [0, θ_max];
-3. replan from the current (t, q) to the goal under the new θ.
+   clipped to [θ_min, θ_max] of the profile ([0, θ_max] for both profiles);
+3. replan under the new θ (``dense``: from the current (t, q); ``corl2017``: from the fixed
+   start, warm-started from the previous plan).
 
 Defaults are the study's: α = task.update_gain (2 cup, 2 table, 100 laptop), clip [0, θ_max]
-(1, 1, 10), n = 5 deformation waypoints. The deformation step is μ = 0.002 rad/(N·m)
-(`SIM_MU_RAD_PER_NM`), a fifth of the study's 0.01: our interaction sample is the 100 ms mean
-of τ_H, which for the simulated humans is larger than the Jaco's per-sample readings, and with
-0.01 one sample already saturates the weight and corrections oscillate it (undo counts).
+(1, 1, 10), n = 5 deformation waypoints. The deformation step ``mu`` (None) is the profile's:
+``corl2017`` the study's 0.01; ``dense`` μ = 0.002 rad/(N·m) (`SIM_MU_RAD_PER_NM`), a fifth
+of the study's 0.01: our interaction sample is the 100 ms mean of τ_H, which for the simulated
+humans is larger than the Jaco's per-sample readings, and with 0.01 one sample already saturates
+the weight and corrections oscillate it (undo counts).
 """
 
 from __future__ import annotations
@@ -24,7 +28,6 @@ import numpy as np
 
 from phri_data.errors import LearnerError
 from phri_data.learners.base import Array, LearnerContext, Observation
-from phri_data.planning.deformation import deform
 from phri_data.planning.trajectory import Trajectory
 
 SIM_MU_RAD_PER_NM = 0.002
@@ -37,10 +40,11 @@ MAX_N_DEFORM = 100
 `deformation_vector` solves an n × n system at every interaction sample, O(n³)."""
 
 
-def check_deformation_settings(name: str, mu: float, n_deform: int) -> None:
-    """Raise `LearnerError` naming the learner, parameter and value for a bad μ or n."""
+def check_deformation_settings(name: str, mu: float | None, n_deform: int) -> None:
+    """Raise `LearnerError` naming the learner, parameter and value for a bad μ or n
+    (μ None: the learner profile's step, always valid)."""
     number = isinstance(mu, int | float | np.floating) and not isinstance(mu, bool)
-    if not (number and 0 < mu <= MAX_MU_RAD_PER_NM):  # NaN fails the comparison
+    if mu is not None and not (number and 0 < mu <= MAX_MU_RAD_PER_NM):  # NaN fails the comparison
         raise LearnerError(
             f"{name}: deformation step mu must be in (0, {MAX_MU_RAD_PER_NM}] rad/(N·m), got {mu!r}"
         )
@@ -54,30 +58,19 @@ def check_deformation_settings(name: str, mu: float, n_deform: int) -> None:
         )
 
 
-def deform_rest_of_plan(
-    plan: Trajectory, obs: Observation, mu: float, n_deform: int
-) -> tuple[Array, Trajectory] | None:
-    """ξ_R (W', 7) and the deformed ξ_H (as a Trajectory) from the current state, or None.
-
-    ξ_R is the current state (obs.t_s, obs.q_rad) followed by the plan's waypoints after
-    obs.t_s; ξ_H moves the n_deform waypoints after the current state by μ H u_H (`deform`).
-    None when no free waypoint is left before the goal. Shared by every deformation-based learner.
-    """
-    start = plan.next_index(obs.t_s)
-    if start >= plan.n_waypoints - 1:
-        return None
-    times = np.concatenate([[obs.t_s], plan.t_s[start:]])
-    xi_r = np.vstack([obs.q_rad, plan.waypoints_rad[start:]])
-    xi_h = deform(xi_r, obs.tau_human_Nm, start_index=1, mu=mu, n=n_deform)
-    return xi_r, Trajectory(waypoints_rad=xi_h, t_s=times)
-
-
 def correction_feature_change(
-    context: LearnerContext, plan: Trajectory, obs: Observation, mu: float, n_deform: int
+    context: LearnerContext,
+    plan: Trajectory,
+    obs: Observation,
+    mu: float | None,
+    n_deform: int,
 ) -> tuple[Trajectory, Array] | None:
-    """The deformed rest of the plan ξ_H and ΔΦ = Φ(ξ_H) − Φ(ξ_R) (F,) of one interacting
-    sample, or None when no free waypoint is left before the goal."""
-    deformed = deform_rest_of_plan(plan, obs, mu, n_deform)
+    """The deformed plan ξ_H and ΔΦ = Φ(ξ_H) − Φ(ξ_R) (F,) of one interacting sample under the
+    context's profile rule (``context.deform``; mu None: the profile's μ), or None when the
+    profile makes no update (no free waypoint left, end of the study plan).
+    Shared by every deformation-based learner."""
+    step = context.mu_rad_per_nm if mu is None else mu
+    deformed = context.deform(plan, obs, step, n_deform)
     if deformed is None:
         return None
     xi_r, xi_h = deformed
@@ -89,7 +82,7 @@ class MapLearner:
 
     name = "map"
 
-    def __init__(self, mu: float = SIM_MU_RAD_PER_NM, n_deform: int = 5) -> None:
+    def __init__(self, mu: float | None = None, n_deform: int = 5) -> None:
         check_deformation_settings(self.name, mu, n_deform)
         self.mu = mu
         self.n_deform = n_deform
@@ -119,7 +112,7 @@ class MapLearner:
         self.deformed_, delta_phi = change
         updated = theta - context.update_gain * delta_phi
         updated[0] = context.theta0[0]
-        self.theta_ = np.clip(updated, 0.0, context.theta_max)
+        self.theta_ = np.clip(updated, context.theta_min, context.theta_max)
         self._plan = context.plan(self.theta_, obs.q_rad, obs.t_s, plan)
         self.plan_version_ += 1
 
@@ -132,10 +125,16 @@ class MapLearner:
     def state_dict(self) -> dict[str, Any]:
         return {
             "name": self.name,
-            "mu": self.mu,
+            "mu": self._mu(),
             "n_deform": self.n_deform,
             "theta": None if self.theta_ is None else [float(v) for v in self.theta_],
         }
+
+    def _mu(self) -> float | None:
+        """μ in use: the setting, else the profile's once reset."""
+        if self.mu is None and self._context is not None:
+            return self._context.mu_rad_per_nm
+        return self.mu
 
     def _require(self) -> tuple[LearnerContext, Trajectory, Array]:
         if self._context is None or self._plan is None or self.theta_ is None:

@@ -23,10 +23,12 @@ feature is compared unnormalised. ``feature_ranges={"cup": 2.0, ...}`` overrides
 range of the named features with per-task constants. With at most one free weight no reference
 plans are made and every range is 1.0.
 
-Defaults: μ = `SIM_MU_RAD_PER_NM` = 0.002 rad/(N·m) (as `map`), n = 5 waypoints, α =
-task.update_gain, clip [0, θ_max]; ``feature_ranges`` None (all ranges from reference plans).
+Defaults: μ = the learner profile's (as `map`: 0.002 rad/(N·m) ``dense``, 0.01
+``corl2017``), n = 5 waypoints, α = task.update_gain, clip [θ_min, θ_max] of the profile;
+``feature_ranges`` None (all ranges from reference plans).
 
-The deformation helper `deform_rest_of_plan` is shared with `qmdp`.
+The deformation (`correction_feature_change`, under the context's learner profile) is shared
+with `qmdp`.
 """
 
 from __future__ import annotations
@@ -40,7 +42,6 @@ from numpy.typing import NDArray
 from phri_data.errors import LearnerError
 from phri_data.learners.base import Array, LearnerContext, Observation
 from phri_data.learners.map_update import (
-    SIM_MU_RAD_PER_NM,
     MapLearner,
     check_deformation_settings,
     correction_feature_change,
@@ -68,7 +69,7 @@ class OneFeatureLearner(MapLearner):
 
     def __init__(
         self,
-        mu: float = SIM_MU_RAD_PER_NM,
+        mu: float | None = None,
         n_deform: int = 5,
         feature_ranges: Mapping[str, float] | None = None,
     ) -> None:
@@ -115,7 +116,7 @@ class OneFeatureLearner(MapLearner):
         if i_star is not None:
             updated[i_star] = theta[i_star] - context.update_gain[i_star] * delta_phi[i_star]
         self.last_feature_ = i_star
-        self.theta_ = np.clip(updated, 0.0, context.theta_max)
+        self.theta_ = np.clip(updated, context.theta_min, context.theta_max)
         self._plan = context.plan(self.theta_, obs.q_rad, obs.t_s, plan)
         self.plan_version_ += 1
 

@@ -38,7 +38,7 @@ Defaults (every one can be passed to the constructor):
   (α = 2, θ_max = 1), 12 for laptop and human (α = 100, θ_max = 10). A float is one β for
   every feature (the textbook Boltzmann model).
 - ε = ``switch_prob`` = 0.1 per interacting sample; ``replan_tol`` = 0.01 (1 % of each weight's
-  range); μ = `SIM_MU_RAD_PER_NM` = 0.002 rad/(N·m) and n = 5 waypoints, as `map`.
+  range); μ = the learner profile's (None; 0.002 rad/(N·m) ``dense``) and n = 5, as `map`.
 
 No randomness is used (the rng passed to reset is not drawn from).
 """
@@ -54,7 +54,6 @@ from numpy.typing import NDArray
 from phri_data.errors import LearnerError
 from phri_data.learners.base import Array, LearnerContext, Observation
 from phri_data.learners.map_update import (
-    SIM_MU_RAD_PER_NM,
     check_deformation_settings,
     correction_feature_change,
 )
@@ -87,7 +86,7 @@ class QmdpLearner:
 
     def __init__(
         self,
-        mu: float = SIM_MU_RAD_PER_NM,
+        mu: float | None = None,
         n_deform: int = 5,
         n_grid: int = DEFAULT_N_GRID,
         beta: float | None = None,
@@ -184,7 +183,9 @@ class QmdpLearner:
     def state_dict(self) -> dict[str, Any]:
         return {
             "name": self.name,
-            "mu": self.mu,
+            "mu": self.mu if self.mu is not None or self._context is None else (
+                self._context.mu_rad_per_nm
+            ),
             "n_deform": self.n_deform,
             "n_grid": self.n_grid,
             "beta": self.beta,

@@ -42,7 +42,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -58,6 +58,20 @@ Array = NDArray[np.float64]
 GradientMode = Literal["analytic", "finite-difference"]
 _HEIGHT_TOLERANCE_M = 1e-3
 _REPAIR_DEPTH_M = 0.02
+
+
+class FeatureModel(Protocol):
+    """Φ(ξ) (F,) and ∂Φ/∂ξ (F, W, 7) of waypoints ξ (W, 7) rad; a `Task` is one."""
+
+    def features(self, xi: Array, kinematics: ArmKinematics, *, smoothing: float = 0.0) -> Array:
+        """Φ(ξ) (F,)."""
+        ...
+
+    def features_and_gradients(
+        self, xi: Array, kinematics: ArmKinematics, *, smoothing: float = 0.0
+    ) -> tuple[Array, Array]:
+        """Φ(ξ) (F,) and ∂Φ/∂ξ (F, W, 7)."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -87,7 +101,9 @@ class TrajectoryOptimizer:
     ``polish_iterations`` of the exact stage; ``precondition`` runs the first stage in
     whitened coordinates; ``ftol`` L-BFGS-B relative-decrease tolerance;
     ``min_ee_height_m`` EE height floor (m, world z; None = off) and its penalty weight
-    ``height_penalty_per_m2`` (cost per m²). Not thread-safe: it uses the caller's
+    ``height_penalty_per_m2`` (cost per m²); ``cost_features`` the Φ the cost θᵀΦ is built
+    from (None: the task's own features; a study planner's cost terms, see
+    `phri_data.planning.study_planner`). Not thread-safe: it uses the caller's
     `ArmKinematics`, which owns a pinocchio Data.
     """
 
@@ -101,6 +117,7 @@ class TrajectoryOptimizer:
     ftol: float = 1e-5
     min_ee_height_m: float | None = TABLE_HEIGHT_WORLD_M
     height_penalty_per_m2: float = 100.0
+    cost_features: FeatureModel | None = None
 
     def __post_init__(self) -> None:
         if self.gradient not in ("analytic", "finite-difference"):
@@ -196,6 +213,7 @@ class TrajectoryOptimizer:
         ``gradient="finite-difference"`` only the value is computed (the gradient is empty).
         """
         task, kin = self.task, self.kinematics
+        model: FeatureModel = self.cost_features or task
         n_int = len(xi) - 2
         analytic = self.gradient == "analytic"
         h_min = self.min_ee_height_m if self.min_ee_height_m is not None else 0.0
@@ -206,11 +224,11 @@ class TrajectoryOptimizer:
             grad: Array
             try:
                 if analytic:
-                    values, grads = task.features_and_gradients(xi, kin, smoothing=smoothing)
+                    values, grads = model.features_and_gradients(xi, kin, smoothing=smoothing)
                     full = (theta @ grads.reshape(len(theta), -1)).reshape(-1, N_JOINTS)
                     grad = full[1:-1].ravel()
                 else:
-                    values = task.features(xi, kin, smoothing=smoothing)
+                    values = model.features(xi, kin, smoothing=smoothing)
                     grad = np.zeros(0)
             except TaskError as err:
                 raise PlanningError(f"cannot evaluate task {task.name!r}: {err}") from err

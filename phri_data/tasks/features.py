@@ -230,3 +230,39 @@ def evaluate_with_gradients(
             values[k] = value
             grads[k] = scatter_substeps(g.reshape(w - 1, KEEPOUT_SUBSTEPS, N_JOINTS), w)
     return values, grads
+
+
+def speed_weighted_keepout(
+    xi: Array,
+    kinematics: ArmKinematics,
+    center_m: Sequence[float],
+    radius_m: float = KEEPOUT_RADIUS_M,
+    smoothing: float = 0.0,
+) -> tuple[float, Array]:
+    """The CoRL 2017 planner's keep-out *cost* Σ_{i≥1} v_i ‖q_i − q_{i−1}‖ and its gradient (W, 7).
+
+    v_i = Σ_{s=1..4} max(0, r − ‖xy(q_{i,s}) − c‖) is the keep-out feature of interval i (the
+    sub-steps of `substep_configs`); the study's TrajOpt cost multiplied it by the joint-space
+    length of the interval (``laptop_cost`` / ``human_cost`` in ``src/trajopt_planner.py``,
+    branch ``master``, lines 240-249 and 286-295: ``feature*self.weights*norm(curr - prev)``).
+    xi (W, 7) URDF rad; centre (m, world); r (m); smoothing: Huber width as in `evaluate`.
+    ‖·‖ is differentiated as Δ/‖Δ‖ (0 for a zero-length interval).
+    """
+    xi = _prepare(("efficiency",), xi, smoothing)
+    w = len(xi)
+    configs = substep_configs(xi).reshape(-1, N_JOINTS)
+    pos, _, jac = kinematics.ee_poses_and_jacobians(configs)
+    d = pos[:, :2] - np.asarray(center_m, dtype=np.float64)[:2]
+    dist = np.hypot(d[:, 0], d[:, 1])
+    value, slope = smooth_hinge(radius_m - dist, smoothing)
+    scale = slope / np.where(dist > 0.0, dist, np.inf)
+    grad_cfg = np.einsum("nk,nkj->nj", d * -scale[:, None], jac[:, :2, :])
+    v = value.reshape(w - 1, KEEPOUT_SUBSTEPS).sum(axis=1)  # (W−1,) per interval
+    delta = np.diff(xi, axis=0)
+    length = np.linalg.norm(delta, axis=1)
+    unit = delta / np.where(length > 0.0, length, np.inf)[:, None]
+    grad_sub = grad_cfg.reshape(w - 1, KEEPOUT_SUBSTEPS, N_JOINTS) * length[:, None, None]
+    grad = scatter_substeps(grad_sub, w)
+    grad[1:] += v[:, None] * unit
+    grad[:-1] -= v[:, None] * unit
+    return float(v @ length), grad

@@ -1,0 +1,129 @@
+"""The CoRL 2017 study robot's planner: a coarse TrajOpt-like plan, upsampled every 0.5 s.
+
+Every number is from ``abajcsy/iact_control``, branch ``master`` (the CoRL 2017 study code);
+``trajopt_planner.py`` and ``pid_trajopt.py`` are under ``src/``:
+
+* the plan has `STUDY_PLAN_WAYPOINTS` = 4 waypoints (``self.num_waypts_plan = 4``,
+  trajopt_planner.py line 358): the fixed start, 2 free waypoints and the goal (TrajOpt's
+  ``joint`` constraint on the last step, lines 378-383; the first step is the robot's start);
+* it always runs from the task's fixed start at t = 0 to the goal at T = 15 s
+  (``self.planner.replan(self.start, self.goal, self.weights, 0.0, self.T, 0.5)``,
+  pid_trajopt.py lines 122, 151 and 306), whatever the arm's measured state;
+* it is warm-started from the previous 4-waypoint plan (``init_waypts = self.waypts_plan``,
+  line 364), the straight line in joint space the first time (lines 360-362);
+* the cost is TrajOpt's ``joint_vel`` Σ‖q_t − q_{t−1}‖² with coefficient 1 (lines 372-376),
+  plus, for t = 1..3, w·φ(q_t) for the cup and table features (``coffee_cost``,
+  ``table_cost``, lines 171-203, 393-399) and w·v_t·‖q_t − q_{t−1}‖ for the keep-out features
+  (``laptop_cost`` / ``human_cost``, lines 240-249 and 286-295; v_t the interval's keep-out
+  feature, `phri_data.tasks.features.speed_weighted_keepout`);
+* the EE stays above the table on the interior waypoints (``table_constraint``, lines 306-319,
+  404-405): the `TrajectoryOptimizer` height floor (penalty form);
+* the plan is upsampled by linear interpolation to a waypoint every `STUDY_STEP_S` = 0.5 s,
+  ``ceil(T / 0.5) + 1`` = 31 waypoints (``upsample``, lines 501-527); that upsampled
+  trajectory is what the robot tracks and what a correction deforms.
+
+TrajOpt (sequential convex optimisation, ``max_iter`` 40) is replaced by this package's
+L-BFGS-B optimiser (`phri_data.planning.optimizer`) on the same cost from the same warm start.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Final
+
+import numpy as np
+from numpy.typing import NDArray
+
+from phri_data.planning.optimizer import TrajectoryOptimizer
+from phri_data.planning.trajectory import Trajectory
+from phri_data.robot.kinematics import ArmKinematics
+from phri_data.tasks import features as feat
+from phri_data.tasks.base import Task
+
+Array = NDArray[np.float64]
+
+STUDY_PLAN_WAYPOINTS: Final = 4
+"""Waypoints of the study's TrajOpt plan (trajopt_planner.py line 358)."""
+STUDY_STEP_S: Final = 0.5
+"""Upsampling step (s) of the tracked plan (pid_trajopt.py lines 151 and 306)."""
+
+
+@dataclass(frozen=True)
+class StudyCostFeatures:
+    """The study planner's cost terms Φ_c(ξ) (F,) for a task, so that its cost is θᵀΦ_c.
+
+    Efficiency, cup and table terms are the task's own features; keep-out features (laptop,
+    human) are replaced by their speed-weighted form (see the module docstring). Shapes:
+    ξ (W, 7) URDF rad; gradients (F, W, 7).
+    """
+
+    task: Task
+    laptop_center_m: tuple[float, float, float] = feat.LAPTOP_CENTER_WORLD_M
+    human_center_m: tuple[float, float, float] = feat.HUMAN_CENTER_WORLD_M
+
+    def features(self, xi: Array, kinematics: ArmKinematics, *, smoothing: float = 0.0) -> Array:
+        """Φ_c(ξ) (F,)."""
+        return self.features_and_gradients(xi, kinematics, smoothing=smoothing)[0]
+
+    def features_and_gradients(
+        self, xi: Array, kinematics: ArmKinematics, *, smoothing: float = 0.0
+    ) -> tuple[Array, Array]:
+        """Φ_c(ξ) (F,) and ∂Φ_c/∂ξ (F, W, 7)."""
+        values, grads = self.task.features_and_gradients(xi, kinematics, smoothing=smoothing)
+        for k, name in enumerate(self.task.feature_names):
+            if name in feat.KEEPOUT_FEATURES:
+                center = self.laptop_center_m if name == "laptop" else self.human_center_m
+                values[k], grads[k] = feat.speed_weighted_keepout(
+                    xi, kinematics, center, feat.KEEPOUT_RADIUS_M, smoothing
+                )
+        return values, grads
+
+
+def upsample(coarse: Array, duration_s: float, step_s: float = STUDY_STEP_S) -> Trajectory:
+    """The study's ``upsample``: coarse waypoints (P, 7) spread evenly over [0, duration_s]
+    -> waypoints every step_s s, ``ceil(duration_s / step_s) + 1`` of them, linear in between,
+    the last one the goal at duration_s (trajopt_planner.py lines 501-527)."""
+    n = math.ceil(duration_s / step_s) + 1
+    times = np.minimum(np.arange(n, dtype=np.float64) * step_s, duration_s)
+    knots = np.linspace(0.0, duration_s, len(coarse))
+    fine = np.column_stack([np.interp(times, knots, coarse[:, j]) for j in range(coarse.shape[1])])
+    return Trajectory(waypoints_rad=np.asarray(fine, dtype=np.float64), t_s=times)
+
+
+def coarse_waypoints(plan: Trajectory, n_coarse: int = STUDY_PLAN_WAYPOINTS) -> Array:
+    """The coarse plan (n_coarse, 7) behind an upsampled one: the plan at its n_coarse evenly
+    spread knot times (exact for `upsample`'s output, whose grid holds every knot)."""
+    knots = np.linspace(plan.t_s[0], plan.t_s[-1], n_coarse)
+    wp = plan.waypoints_rad
+    return np.column_stack([np.interp(knots, plan.t_s, wp[:, j]) for j in range(wp.shape[1])])
+
+
+@dataclass(frozen=True, eq=False)
+class StudyPlanner:
+    """Plans like the CoRL 2017 robot (module docstring): ``plan(θ, warm)`` -> the upsampled
+    Trajectory (31, 7) over t = 0, 0.5, ..., 15 s, from the task's start to its goal."""
+
+    task: Task
+    kinematics: ArmKinematics
+    n_coarse: int = STUDY_PLAN_WAYPOINTS
+    step_s: float = STUDY_STEP_S
+    _optimizer: TrajectoryOptimizer = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        optimizer = TrajectoryOptimizer(
+            self.task, self.kinematics, cost_features=StudyCostFeatures(self.task)
+        )
+        object.__setattr__(self, "_optimizer", optimizer)
+
+    def plan(self, theta: Array, warm: Trajectory | None = None) -> Trajectory:
+        """The plan under θ (F,), warm-started from the previous upsampled plan `warm`."""
+        init = None if warm is None else coarse_waypoints(warm, self.n_coarse)
+        coarse = self._optimizer.plan(
+            np.asarray(theta, dtype=np.float64),
+            self.task.start_q_rad,
+            self.task.goal_q_rad,
+            self.n_coarse,
+            init,
+        )
+        return upsample(np.asarray(coarse, dtype=np.float64), self.task.duration_s, self.step_s)
