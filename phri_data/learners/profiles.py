@@ -16,7 +16,8 @@ task grid free) and the default in simulation. ``corl2017`` reproduces the CoRL 
 (``abajcsy/iact_control``, branch ``master``, files under ``src/``):
 
 * planner: `phri_data.planning.study_planner.StudyPlanner` (4 waypoints, warm start, the
-  study's costs, upsampling; its docstring cites every line);
+  study's costs, upsampling; its docstring cites every line). Its one setting not from the
+  study code, a 0.02 rad trust box on warm-started replans, is fitted to the logs (see there);
 * index rule: ``deform_waypt_idx = self.curr_waypt_idx + 1`` with ``curr_waypt_idx =
   int((t - start_time) / step_time)`` of the upsampled plan (trajopt_planner.py lines 468 and
   549; start_time = 0, step_time = 0.5), and ``curr_waypt_idx = num_waypts - 1`` at or

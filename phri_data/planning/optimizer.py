@@ -103,7 +103,9 @@ class TrajectoryOptimizer:
     ``min_ee_height_m`` EE height floor (m, world z; None = off) and its penalty weight
     ``height_penalty_per_m2`` (cost per m²); ``cost_features`` the Φ the cost θᵀΦ is built
     from (None: the task's own features; a study planner's cost terms, see
-    `phri_data.planning.study_planner`). Not thread-safe: it uses the caller's
+    `phri_data.planning.study_planner`); ``trust_box_rad`` keeps every interior joint angle
+    within that distance (rad) of the initial guess (None: only the joint limits). Not
+    thread-safe: it uses the caller's
     `ArmKinematics`, which owns a pinocchio Data.
     """
 
@@ -118,6 +120,7 @@ class TrajectoryOptimizer:
     min_ee_height_m: float | None = TABLE_HEIGHT_WORLD_M
     height_penalty_per_m2: float = 100.0
     cost_features: FeatureModel | None = None
+    trust_box_rad: float | None = None
 
     def __post_init__(self) -> None:
         if self.gradient not in ("analytic", "finite-difference"):
@@ -296,8 +299,11 @@ class _Run:
     def __init__(self, opt: TrajectoryOptimizer, theta: Array, xi0: Array) -> None:
         self.opt, self.theta, self.xi0 = opt, theta, xi0
         n_int = max(len(xi0) - 2, 0)
-        lo, hi = opt.kinematics.lower_rad, opt.kinematics.upper_rad
-        self.bounds = Bounds(np.tile(lo, n_int), np.tile(hi, n_int))
+        lo, hi = np.tile(opt.kinematics.lower_rad, n_int), np.tile(opt.kinematics.upper_rad, n_int)
+        if opt.trust_box_rad is not None:  # the initial guess lies inside the limits
+            x0 = xi0[1:-1].ravel()
+            lo, hi = np.maximum(lo, x0 - opt.trust_box_rad), np.minimum(hi, x0 + opt.trust_box_rad)
+        self.bounds = Bounds(lo, hi)
         self.ends: list[Array] = []
         self.n_evaluations = 0
         self.n_iterations = 0

@@ -87,3 +87,15 @@ def test_speed_weighted_keepout_gradient_matches_finite_differences() -> None:
     np.testing.assert_allclose(grad, num, atol=1e-5)
     cost = StudyCostFeatures(task).features(xi, kin)
     assert cost[1] == pytest.approx(value)
+
+
+def test_warm_replans_stay_in_the_trust_box_and_cold_plans_do_not() -> None:
+    kin = ArmKinematics()
+    task = TASKS.get("cup")
+    ctx = build_learner_context(task, kin, "corl2017")
+    first = ctx.plan(np.array([1.0, 0.0]), None, 0.0)
+    warm = ctx.plan(np.array([1.0, 1.0]), None, 0.0, first)
+    step = np.abs(coarse_waypoints(warm) - coarse_waypoints(first))
+    assert 0.0 < step.max() <= 0.02 + 1e-9
+    cold = ctx.plan(np.array([1.0, 1.0]), None, 0.0)
+    assert np.abs(coarse_waypoints(cold) - coarse_waypoints(first)).max() > 0.05
