@@ -21,6 +21,12 @@ Example:
   phri record --task cup --learner none --sessions 10 --out runs/cup
 
   phri evaluate runs/cup --learners map,none --mode closed-loop --out runs/cup-eval --jobs 2
+
+  phri import iact-corl2017 ../shared/datasets/iact_corl2017 --out runs/corl2017
+
+  phri evaluate runs/corl2017 --learners map --mode replay --out runs/corl2017-eval
+
+Replaying imported study sessions (default --profile: their study's) also compares the replayed weights with the study robot's, session by session (study_sessions.parquet, plots/study_final.png).
 """  # noqa: E501
 
 
@@ -72,6 +78,12 @@ def evaluate(
         help="For gp-q and hierarchical: reward-shaping, q-augmentation, action-biasing or "
         "control-sharing (Knox & Stone).",
     ),
+    profile: str = typer.Option(
+        "",
+        help="Learner profile of the replay: dense (31 free waypoints, replanned from the "
+        "measured state) or corl2017 (the CoRL 2017 robot's planner and update rules). "
+        "Default: an imported session's study profile (iact-corl2017: corl2017), else dense.",
+    ),
     overwrite: bool = typer.Option(False, help="Replace a previous evaluation at --out."),
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
@@ -102,6 +114,7 @@ def evaluate(
             skip_invalid=skip_invalid,
             overwrite=overwrite,
             learner_params=params,
+            profile=profile or None,
         )
     for sid, reason in sorted(result.skipped.items()):
         typer.echo(f"phri: skipped invalid session {sid}: {' '.join(reason.split())}", err=True)

@@ -33,7 +33,7 @@ import numpy as np
 from phri_data.datasets.executors import make_executor
 from phri_data.datasets.reader import Dataset, check_config, open_dataset
 from phri_data.errors import DatasetError, EvaluationError, PhriDataError
-from phri_data.evaluators import outputs
+from phri_data.evaluators import outputs, study_agreement
 from phri_data.evaluators.jobs import MODES, EvalJob, JobOutcome, run_job
 from phri_data.evaluators.metrics import METRIC_COLUMNS
 from phri_data.evaluators.plots import PLOT_METRICS, metric_plot, theta_plot
@@ -69,6 +69,7 @@ class EvaluationResult:
     skipped: dict[str, str] = field(default_factory=dict)
     files: list[str] = field(default_factory=list)
     references: list[str] = field(default_factory=list)
+    jobs: list[EvalJob] = field(default_factory=list)
 
 
 def evaluate(
@@ -84,15 +85,20 @@ def evaluate(
     overwrite: bool = False,
     n_resamples: int = N_RESAMPLES,
     learner_params: Mapping[str, Mapping[str, str]] | None = None,
+    profile: str | None = None,
 ) -> EvaluationResult:
     """Evaluate `learners` on every session of `dataset` in `mode`; write into `out_dir`.
 
     progress(done, total) is called with the number of finished (session × learner) jobs.
     n_resamples: bootstrap resamples per CI; learner_params: text settings per learner name
-    (e.g. ``{"gp-q": {"combine": "action-biasing"}}``). See the module docstring for the steps.
+    (e.g. ``{"gp-q": {"combine": "action-biasing"}}``); profile: the learner profile of every
+    replay (`phri_data.learners.profiles`; None: each session's default, its study's profile
+    for an imported session, ``dense`` otherwise; closed-loop re-simulates with the recorder's
+    ``dense``). See the module docstring for the steps.
     """
     names = check_learners(learners)
     params = check_learner_params(names, learner_params or {})
+    check_profile(profile, mode)
     if mode not in MODES:
         raise EvaluationError(f"--mode {mode!r}: choose one of {', '.join(MODES)}")
     if jobs < 1:
@@ -102,7 +108,7 @@ def evaluate(
     out = Path(out_dir)
     outputs.check_out_dir(out, ds.path, overwrite)
     valid, skipped = check_sessions(ds, mode, skip_invalid)
-    plan, rows = plan_jobs(ds, valid, names, mode, params)
+    plan, rows = plan_jobs(ds, valid, names, mode, params, profile)
     outcomes = run_jobs(plan, jobs, progress, executor)
     by_key = {(o.session_id, o.learner): o for o in outcomes}
     for row in rows:
@@ -123,6 +129,7 @@ def evaluate(
         summary=summary,
         skipped=skipped,
         references=[e.session_id for e in ds if is_reference(e.row)],
+        jobs=plan,
     )
     result.files = _write(ds, result, outcomes, overwrite)
     return result
@@ -144,6 +151,18 @@ def check_learners(learners: Sequence[str]) -> tuple[str, ...]:
     if dupes:
         raise EvaluationError(f"--learners: {dupes} given more than once")
     return names
+
+
+def check_profile(profile: str | None, mode: str) -> None:
+    """A one-line EvaluationError for an unknown profile, or one given in closed-loop mode."""
+    from phri_data.learners.profiles import PROFILES
+
+    if profile is None:
+        return
+    if profile not in PROFILES.names():
+        raise EvaluationError(f"--profile {profile!r}: choose one of {', '.join(PROFILES.names())}")
+    if mode != "replay":
+        raise EvaluationError(f"--profile applies to --mode replay only, not {mode!r}")
 
 
 def check_learner_params(
@@ -212,10 +231,13 @@ def plan_jobs(
     learners: Sequence[str],
     mode: str,
     learner_params: Mapping[str, tuple[tuple[str, str], ...]] | None = None,
+    profile: str | None = None,
 ) -> tuple[list[EvalJob], list[dict[str, Any]]]:
     """Jobs for applicable (session × learner) pairs and every metrics row (in output order:
-    sessions in dataset order, learners in the given order), metrics still null."""
+    sessions in dataset order, learners in the given order), metrics still null. profile:
+    that of every replay (None: `default_profile` of the session's source)."""
     from phri_data.learners import LEARNERS
+    from phri_data.learners.profiles import default_profile
     from phri_data.tasks import TASKS
 
     plan, rows = [], []
@@ -249,6 +271,9 @@ def plan_jobs(
                         theta_star=None if theta_star is None else tuple(map(float, theta_star)),
                         learner_params=(learner_params or {}).get(name, ()),
                         logged=is_logged(row),
+                        profile=profile or default_profile(row.get("source")),
+                        mcap_path=str(ds.path / "sessions" / f"{sid}.mcap"),
+                        condition=str(row.get("learner") or ""),
                     )
                 )
     return plan, rows
@@ -321,6 +346,10 @@ def _write(
             plots.append(rel)
     final_thetas = {(o.session_id, o.learner): o.theta[-1] for o in outcomes if o.theta}
     session_rows = {e.session_id: e.row for e in ds if e.row is not None}
+    profiles = {j.session_id: j.profile for j in result.jobs}
+    study = study_agreement.session_rows(outcomes, session_rows, profiles)
+    study_files = study_agreement.write_outputs(out, study)
+    files += study_files
     text = render_report(
         ReportInput(
             dataset=str(ds.path),
@@ -336,6 +365,11 @@ def _write(
             study_rows=comparison_rows(session_rows, result.metrics, final_thetas),
             study_citations=citations(list(session_rows.values())),
             references=len(result.references),
+            study_sessions=study_agreement.render(
+                study_agreement.summary_rows(study),
+                study_agreement.PLOT_FILE if study_agreement.PLOT_FILE in study_files else None,
+            ),
+            profiles=sorted(set(profiles.values())) if result.mode == "replay" else (),
         )
     )
     files += [*plots, outputs.write_text(out, outputs.REPORT_FILE, text)]
@@ -351,6 +385,8 @@ def _write(
         "sessions": list(dict.fromkeys(r["session_id"] for r in result.metrics)),
         "skipped": dict(sorted(result.skipped.items())),
     }
+    if result.mode == "replay":
+        facts["profiles"] = dict(sorted(profiles.items()))
     if result.references:
         facts["reference_sessions"] = list(result.references)
     files.append(outputs.write_marker(out, facts, files))

@@ -41,7 +41,11 @@ class EvalJob:
     true weights (None: the task's); seed / index: the session's seed and index;
     learner_params: text settings for the learner (``--learner-param``, ``--combine``);
     logged: the steps are an imported study log's ~10 Hz samples (replay feeds one
-    observation per row, `logged_samples`), not 1 kHz simulation samples.
+    observation per row, `logged_samples`), not 1 kHz simulation samples;
+    profile: the learner profile the replay's context is built with
+    (`phri_data.learners.profiles`); mcap_path / condition: an imported session's MCAP and the
+    learner standing for its study condition — replaying that learner also compares its
+    θ̂(t) with the study robot's logged weights (`phri_data.evaluators.study_agreement`).
     """
 
     session_id: str
@@ -55,12 +59,16 @@ class EvalJob:
     theta_star: tuple[float, ...] | None = None
     learner_params: tuple[tuple[str, str], ...] = ()
     logged: bool = False
+    profile: str = "dense"
+    mcap_path: str = ""
+    condition: str = ""
 
 
 @dataclass(frozen=True)
 class JobOutcome:
-    """A finished job: metric row values, θ̂(t) samples (t_s, θ̂ list or None), or an error
-    (one line, a `PhriDataError` raised in the worker; the parent re-raises it)."""
+    """A finished job: metric row values, θ̂(t) samples (t_s, θ̂ list or None), the comparison
+    with the study robot (`study_agreement.agreement`, or None), or an error (one line, a
+    `PhriDataError` raised in the worker; the parent re-raises it)."""
 
     session_id: str
     learner: str
@@ -68,12 +76,14 @@ class JobOutcome:
     t_s: list[float] = field(default_factory=list)
     theta: list[list[float]] | None = None
     error: str = ""
+    study: dict[str, Any] | None = None
 
 
 def run_job(job: EvalJob) -> JobOutcome:
     """Score `job` (replay or closed-loop); PhriDataErrors come back as `JobOutcome.error`."""
     try:
         run = _closed_loop(job) if job.mode == "closed-loop" else _replay(job)
+        study = _study(job, run) if job.mode == "replay" else None
     except PhriDataError as err:
         return JobOutcome(
             session_id=job.session_id,
@@ -87,6 +97,30 @@ def run_job(job: EvalJob) -> JobOutcome:
         metrics=dict(run.metrics),
         t_s=[float(t) for t in run.t_s],
         theta=theta,
+        study=study,
+    )
+
+
+def _study(job: EvalJob, run: ScoredRun) -> dict[str, Any] | None:
+    """The replay against the study robot's logged weights (None: not a study condition's
+    learner on an imported session, or a learner without weights)."""
+    if not (job.logged and job.mcap_path and job.learner == job.condition) or run.theta is None:
+        return None
+    from phri_data.evaluators.study_agreement import agreement, study_weight_history
+    from phri_data.tasks import TASKS
+
+    study_t, study_theta = study_weight_history(Path(job.mcap_path))
+    if len(study_t) == 0 or study_theta.shape[1] != run.theta.shape[1]:
+        return None
+    task = TASKS.get(job.task)
+    return agreement(
+        run.t_s,
+        run.theta,
+        study_t,
+        study_theta,
+        np.asarray(task.theta_min, dtype=np.float64),
+        np.asarray(task.theta_max, dtype=np.float64),
+        np.asarray(task.update_gain, dtype=np.float64),
     )
 
 
@@ -109,7 +143,7 @@ def _replay(job: EvalJob) -> ScoredRun:
     if sid and sid != job.session_id:
         raise DatasetError(f"{job.steps_path}: holds session {sid!r}, not {job.session_id!r}")
     task = TASKS.get(job.task)
-    context = build_learner_context(task, ArmKinematics())
+    context = build_learner_context(task, ArmKinematics(), job.profile)
     theta_star = np.asarray(
         task.theta_star if job.theta_star is None else job.theta_star, dtype=np.float64
     )

@@ -6,6 +6,8 @@
   with every session as a point on top (fixed horizontal spread, no random jitter).
 * ``plots/theta_<task>.png``: θ̂(t) per feature (one panel each), a thin line per session and
   the mean over sessions in bold per learner, θ* dashed.
+* ``plots/study_final.png`` (replay of imported study sessions): final task weights of the
+  replayed learner against the study robot's, a point per session, a panel per task.
 
 Files are written atomically; PNG metadata carries no software version or date, so the same
 evaluation gives byte-identical images.
@@ -106,6 +108,34 @@ def theta_plot(
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("weight (cost form)")
     axes[-1].legend(loc="best", fontsize=8)
+    _save(fig, path)
+    return True
+
+
+def study_final_plot(path: Path, rows: Sequence[Mapping[str, Any]]) -> bool:
+    """Final learned task weight, replay against the study robot, one point per session (rows of
+    `phri_data.evaluators.study_agreement`), one panel per task, y = x dashed; False if none."""
+    tasks = sorted({str(r["task"]) for r in rows})
+    if not tasks:
+        return False
+    fig = Figure(figsize=(3.4 * len(tasks) + 0.6, 3.4), dpi=100, layout="constrained")
+    axes = fig.subplots(1, len(tasks), squeeze=False)[0]
+    for ax, task in zip(axes, tasks, strict=True):
+        mine = [r for r in rows if r["task"] == task]
+        study = np.array([r["study_final"][1:] for r in mine], dtype=np.float64)
+        replay = np.array([r["learner_final"][1:] for r in mine], dtype=np.float64)
+        for j in range(study.shape[1]):
+            ok = np.array([bool(r["within_target"]) for r in mine])
+            color = COLORS[j % len(COLORS)]
+            ax.plot(study[ok, j], replay[ok, j], "o", ms=4, color=color, alpha=0.8)
+            ax.plot(study[~ok, j], replay[~ok, j], "x", ms=6, color=color)
+        hi = max(float(np.max(study, initial=0.0)), float(np.max(replay, initial=0.0)), 1e-3)
+        lo = min(float(np.min(study, initial=0.0)), float(np.min(replay, initial=0.0)), 0.0)
+        ax.plot([lo, hi], [lo, hi], "k--", lw=1.0)
+        ax.set_title(f"{task} ({len(mine)} sessions; x: off target)")
+        ax.set_xlabel("study robot's final weight")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("replayed final weight")
     _save(fig, path)
     return True
 

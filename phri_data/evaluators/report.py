@@ -34,6 +34,11 @@ class ReportInput:
     study_citations: Sequence[str] = ()
     references: int = 0
     """Imported reference sessions left out (optimal demonstrations, no interaction)."""
+    study_sessions: Sequence[str] = ()
+    """Markdown lines of `phri_data.evaluators.study_agreement.render` (replay vs the study
+    robot, session by session)."""
+    profiles: Sequence[str] = ()
+    """The learner profiles the sessions were replayed under."""
 
 
 def render_report(r: ReportInput) -> str:
@@ -49,6 +54,7 @@ def render_report(r: ReportInput) -> str:
         f"{'`' + r.baseline + '`' if r.baseline else '(no baseline among the learners)'}",
         f"- sessions evaluated: {len(sessions)} (tasks: {', '.join(tasks) or '-'}); "
         f"skipped as invalid: {len(r.skipped)}",
+        *([f"- learner profiles: {', '.join(r.profiles)}"] if r.profiles else []),
         "",
         "Statistics: mean ± SD (ddof 1); 95 % CI = bootstrap BCa of the mean (9,999 resamples, "
         "seeded); IQM = interquartile mean; Δ = mean paired difference learner − baseline; "
@@ -73,6 +79,7 @@ def render_report(r: ReportInput) -> str:
         lines += _task_section(r, task)
     lines += _study_comparison(r)
     lines += render_comparison(r.study_rows, r.study_citations)
+    lines += list(r.study_sessions)
     if r.plots:
         lines += ["", "## Plots", ""]
         lines += [f"![{p}]({p})" for p in r.plots]

@@ -119,8 +119,8 @@ def render_comparison(rows: Sequence[Mapping[str, Any]], cites: Sequence[str]) -
         "weights, scored with the same definitions). Condition = the learner standing for the "
         "study condition the session was recorded under. Weights: mean final task weights "
         "(efficiency weight fixed at 1 omitted); gap = mean ‖θ̂ learner − θ̂ study‖. The study "
-        "robots deformed with μ = 0.01 rad/(N·m) per sample; `--learner-param map.mu=0.01` "
-        "replays `map` with that step (its default, 0.002, is tuned for simulated samples).",
+        "robots deformed with μ = 0.01 rad/(N·m) per sample, the step of the `corl2017` "
+        "learner profile (the `dense` profile's 0.002 is tuned for simulated samples).",
         "",
         "| task | condition | learner | n | final weights (learner) | final weights (study "
         "robot) | gap | final regret (learner) | final regret (study robot) |",

@@ -177,6 +177,16 @@ def test_bad_mode_and_jobs(capsys: pytest.CaptureFixture[str], copy: Path, tmp_p
     assert not (tmp_path / "eval").exists()
 
 
+def test_bad_profile(capsys: pytest.CaptureFixture[str], copy: Path, tmp_path: Path) -> None:
+    code, _, err = _evaluate(capsys, copy, tmp_path / "eval", "--profile", "nope")
+    _assert_one_line_error(code, err, "--profile 'nope'", "corl2017", "dense")
+    code, _, err = _evaluate(
+        capsys, copy, tmp_path / "eval", "--mode", "closed-loop", "--profile", "corl2017"
+    )
+    _assert_one_line_error(code, err, "--profile", "replay only")
+    assert not (tmp_path / "eval").exists()
+
+
 def test_console_script_exit_status(tmp_path: Path) -> None:
     proc = run_script("evaluate", str(tmp_path), "--out", str(tmp_path / "eval"), timeout=120)
     assert proc.returncode == 2
