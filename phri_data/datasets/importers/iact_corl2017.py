@@ -29,11 +29,22 @@ Quirks of the files, all handled here:
 * ``weights/`` holds rows ``time``, ``weights``: the task-feature weight after every update,
   starting with the initial 0 at t ≈ 0 (condition A: that single entry). The efficiency weight
   (fixed at 1) is not logged and is prepended.
-* **cut-off weights rows**: 16 ``weights/`` files of the public repository end inside their
-  ``weights`` row (no final newline; the row is 1–22 values shorter than ``time``): the
-  weights present are paired with the first times, a cut-off last number (not written with
-  the study's 6 decimals) is dropped, and the facts record ``weights_cut_values``. Only this
-  form of truncation is accepted, and only in ``weights/``.
+* **short weights rows**: 16 ``weights/`` files end inside their ``weights`` row (no final
+  newline; the row is 1–22 values shorter than ``time``). This is not truncation: in each of
+  them the first missing value belongs to a time t ≥ 13 s, where the study's update made no
+  change — ``deform`` returns ``(None, None)`` once ``curr_waypt_idx + 1 + n > num_waypts``
+  (``src/trajopt_planner.py`` line 469, branch ``master``: int(t / 0.5) + 1 + 5 > 31 from
+  t = 13 s on), so ``learnWeights`` returned None, ``update_weights`` logged None
+  (``src/pid_trajopt.py`` lines 305-310), and ``save_weights`` raised on ``'%f' % None``
+  after writing the ``time`` row and the values before it (``src/experiment_utils.py``
+  lines 837-845). Values after that first None are lost; past the end of the plan only a
+  sample hit by the replan-versus-index race (``replan`` resets ``curr_waypt_idx`` to 0,
+  trajopt_planner.py line 493) could still change the weight, so the last value present is
+  taken as the study robot's final weight. (Values before it may lie past 13 s too, e.g.
+  ``weights10B1`` at 13.3 s and ``weights40B2`` at 17.9 s, presumably such race samples.)
+  The values present are paired with the first times (every one is a complete ``%f``
+  number; a cut-off last number would be dropped) and the facts record
+  ``weights_cut_values``. Only this form is accepted, and only in ``weights/``.
 * ``original/`` and ``deformed/`` hold rows ``j0``..``j6`` (joints) with one column per waypoint:
   the original plan (t = 0) and the last deformed plan (condition B only; placed at the time of
   the last weight update). Both have 4 waypoints spread evenly over the 15 s plan.
