@@ -4,7 +4,7 @@ from __future__ import annotations
 
 
 def describe_plugins(kind: str) -> list[tuple[str, str]]:
-    """(name, one-line summary) of every registered tasks / humans / learners entry."""
+    """(name, one-line summary) of every registered tasks / humans / learners / profiles entry."""
     if kind == "tasks":
         from phri_data.tasks import TASKS
 
@@ -24,7 +24,10 @@ def describe_plugins(kind: str) -> list[tuple[str, str]]:
         from phri_data.humans.presets import HUMAN_SUMMARIES
 
         return [(n, HUMAN_SUMMARIES.get(n, "")) for n in HUMANS.names()]
+    if kind == "profiles":
+        from phri_data.learners.profiles import PROFILES
+
+        return [(n, PROFILES.get(n).summary) for n in PROFILES.names()]
     from phri_data.learners import LEARNER_SUMMARIES, LEARNERS
 
     return [(n, LEARNER_SUMMARIES.get(n, "")) for n in LEARNERS.names()]
-

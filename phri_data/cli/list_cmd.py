@@ -1,4 +1,4 @@
-"""`phri list tasks|humans|learners`."""
+"""`phri list tasks|humans|learners|profiles`."""
 
 from __future__ import annotations
 
@@ -11,10 +11,12 @@ HELP = """List registered plug-ins.
 Example: phri list learners
 """
 
-KINDS = ("tasks", "humans", "learners")
+KINDS = ("tasks", "humans", "learners", "profiles")
 
 
-def list_plugins(kind: str = typer.Argument(..., help="tasks, humans or learners")) -> None:
+def list_plugins(
+    kind: str = typer.Argument(..., help="tasks, humans, learners or profiles (learner profiles)"),
+) -> None:
     """Print one registered name per line with a one-line description."""
     from phri_data.plugins import describe_plugins
 

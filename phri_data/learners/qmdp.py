@@ -183,9 +183,7 @@ class QmdpLearner:
     def state_dict(self) -> dict[str, Any]:
         return {
             "name": self.name,
-            "mu": self.mu if self.mu is not None or self._context is None else (
-                self._context.mu_rad_per_nm
-            ),
+            "mu": self._context.mu_rad_per_nm if self.mu is None and self._context else self.mu,
             "n_deform": self.n_deform,
             "n_grid": self.n_grid,
             "beta": self.beta,

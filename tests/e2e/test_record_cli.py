@@ -204,6 +204,7 @@ def test_list_commands(capsys: pytest.CaptureFixture[str]) -> None:
         ("tasks", {"cup", "table", "laptop", "human", "transport", "reach"}),
         ("learners", {"none", "map"}),
         ("humans", {"rational", "oracle", "novice"}),
+        ("profiles", {"dense", "corl2017"}),
     ):
         result = run_cli(capsys, "list", kind)
         assert result.code == 0
