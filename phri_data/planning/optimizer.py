@@ -42,7 +42,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -58,6 +58,20 @@ Array = NDArray[np.float64]
 GradientMode = Literal["analytic", "finite-difference"]
 _HEIGHT_TOLERANCE_M = 1e-3
 _REPAIR_DEPTH_M = 0.02
+
+
+class FeatureModel(Protocol):
+    """Φ(ξ) (F,) and ∂Φ/∂ξ (F, W, 7) of waypoints ξ (W, 7) rad; a `Task` is one."""
+
+    def features(self, xi: Array, kinematics: ArmKinematics, *, smoothing: float = 0.0) -> Array:
+        """Φ(ξ) (F,)."""
+        ...
+
+    def features_and_gradients(
+        self, xi: Array, kinematics: ArmKinematics, *, smoothing: float = 0.0
+    ) -> tuple[Array, Array]:
+        """Φ(ξ) (F,) and ∂Φ/∂ξ (F, W, 7)."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -87,7 +101,11 @@ class TrajectoryOptimizer:
     ``polish_iterations`` of the exact stage; ``precondition`` runs the first stage in
     whitened coordinates; ``ftol`` L-BFGS-B relative-decrease tolerance;
     ``min_ee_height_m`` EE height floor (m, world z; None = off) and its penalty weight
-    ``height_penalty_per_m2`` (cost per m²). Not thread-safe: it uses the caller's
+    ``height_penalty_per_m2`` (cost per m²); ``cost_features`` the Φ the cost θᵀΦ is built
+    from (None: the task's own features; a study planner's cost terms, see
+    `phri_data.planning.study_planner`); ``trust_box_rad`` keeps every interior joint angle
+    within that distance (rad) of the initial guess (None: only the joint limits). Not
+    thread-safe: it uses the caller's
     `ArmKinematics`, which owns a pinocchio Data.
     """
 
@@ -101,6 +119,8 @@ class TrajectoryOptimizer:
     ftol: float = 1e-5
     min_ee_height_m: float | None = TABLE_HEIGHT_WORLD_M
     height_penalty_per_m2: float = 100.0
+    cost_features: FeatureModel | None = None
+    trust_box_rad: float | None = None
 
     def __post_init__(self) -> None:
         if self.gradient not in ("analytic", "finite-difference"):
@@ -196,6 +216,7 @@ class TrajectoryOptimizer:
         ``gradient="finite-difference"`` only the value is computed (the gradient is empty).
         """
         task, kin = self.task, self.kinematics
+        model: FeatureModel = self.cost_features or task
         n_int = len(xi) - 2
         analytic = self.gradient == "analytic"
         h_min = self.min_ee_height_m if self.min_ee_height_m is not None else 0.0
@@ -206,11 +227,11 @@ class TrajectoryOptimizer:
             grad: Array
             try:
                 if analytic:
-                    values, grads = task.features_and_gradients(xi, kin, smoothing=smoothing)
+                    values, grads = model.features_and_gradients(xi, kin, smoothing=smoothing)
                     full = (theta @ grads.reshape(len(theta), -1)).reshape(-1, N_JOINTS)
                     grad = full[1:-1].ravel()
                 else:
-                    values = task.features(xi, kin, smoothing=smoothing)
+                    values = model.features(xi, kin, smoothing=smoothing)
                     grad = np.zeros(0)
             except TaskError as err:
                 raise PlanningError(f"cannot evaluate task {task.name!r}: {err}") from err
@@ -278,8 +299,11 @@ class _Run:
     def __init__(self, opt: TrajectoryOptimizer, theta: Array, xi0: Array) -> None:
         self.opt, self.theta, self.xi0 = opt, theta, xi0
         n_int = max(len(xi0) - 2, 0)
-        lo, hi = opt.kinematics.lower_rad, opt.kinematics.upper_rad
-        self.bounds = Bounds(np.tile(lo, n_int), np.tile(hi, n_int))
+        lo, hi = np.tile(opt.kinematics.lower_rad, n_int), np.tile(opt.kinematics.upper_rad, n_int)
+        if opt.trust_box_rad is not None:  # the initial guess lies inside the limits
+            x0 = xi0[1:-1].ravel()
+            lo, hi = np.maximum(lo, x0 - opt.trust_box_rad), np.minimum(hi, x0 + opt.trust_box_rad)
+        self.bounds = Bounds(lo, hi)
         self.ends: list[Array] = []
         self.n_evaluations = 0
         self.n_iterations = 0
