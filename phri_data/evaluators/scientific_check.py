@@ -101,8 +101,9 @@ class ScientificCheck:
     @property
     def weakest(self) -> MetricCheck | None:
         """The check whose CI lower bound is closest to (or furthest below) 1."""
-        return min(self.checks, key=lambda c: -math.inf if c.gm_ci is None else c.gm_ci[0],
-                   default=None)
+        return min(
+            self.checks, key=lambda c: -math.inf if c.gm_ci is None else c.gm_ci[0], default=None
+        )
 
     def failures(self) -> list[MetricCheck]:
         """The checks that did not pass."""

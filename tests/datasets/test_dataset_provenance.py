@@ -140,9 +140,7 @@ def test_repair_keeps_the_recorded_versions(small: Path, tmp_path: Path) -> None
     assert verify_dataset(ds).ok and _provenance(ds) == OLD_NUMPY
 
 
-def test_repair_without_a_manifest_writes_the_running_versions(
-    small: Path, tmp_path: Path
-) -> None:
+def test_repair_without_a_manifest_writes_the_running_versions(small: Path, tmp_path: Path) -> None:
     ds = _copy(small, tmp_path / "ds", provenance=OLD_NUMPY)
     (ds / "dataset.json").unlink()
     repair_dataset(ds)
