@@ -10,7 +10,7 @@ import typer
 from phri_data.datasets.executors import MAX_JOBS
 from phri_data.errors import ConfigError
 
-HELP = """Score learners on every session of a dataset (DESIGN.md §8): metrics, statistics, a Markdown report and plots.
+HELP = """Score learners on every session of a dataset (docs/metrics.md): metrics, statistics, a Markdown report and plots.
 
 --mode replay feeds each session's logged interaction samples to each learner and scores what it learned (final regret, θ error, weight path, undo count); --mode closed-loop re-simulates each session's participant against each learner and scores every metric (effort, interaction time, regret, ...). Paired tests are against `none` when it is listed.
 

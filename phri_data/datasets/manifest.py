@@ -1,4 +1,4 @@
-"""``dataset.json``: the manifest of a dataset directory (DESIGN.md §9).
+"""``dataset.json``: the manifest of a dataset directory (docs/format.md).
 
 Content (JSON, sorted keys, indent 2, trailing newline, written atomically)::
 

@@ -1,4 +1,4 @@
-"""Open a dataset directory for reading (DESIGN.md §9): manifest, session rows, steps, configs.
+"""Open a dataset directory for reading (docs/format.md): manifest, session rows, steps, configs.
 
 ``open_dataset(path)`` validates what every reader needs and fails with a `DatasetError` naming
 the file, field and bad value:

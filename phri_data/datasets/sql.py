@@ -1,7 +1,7 @@
 """`phri dataset sql`: DuckDB over a dataset's Parquet tables, read-only.
 
 Each table is a view named after it: ``sessions`` (tables/sessions.parquet, one row per session
-with the DESIGN.md §8 metrics), ``corrections``, ``plans`` and ``steps`` (every
+with the metrics of docs/metrics.md), ``corrections``, ``plans`` and ``steps`` (every
 ``tables/steps/*.parquet``, one row per 1 kHz sample). "Mean effort per learner and task" is a
 query on ``sessions`` alone (it holds each session's effort), so it never reads joint data:
 

@@ -1,4 +1,4 @@
-"""Evaluation of learners on recorded sessions (DESIGN.md §8).
+"""Evaluation of learners on recorded sessions (docs/metrics.md).
 
 Public API (import from the modules; this package imports nothing heavy, because the recorder
 uses `metrics`):

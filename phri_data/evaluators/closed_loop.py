@@ -1,4 +1,4 @@
-"""Closed-loop scoring: re-simulate a recorded session with another learner (DESIGN.md §8).
+"""Closed-loop scoring: re-simulate a recorded session with another learner (docs/metrics.md).
 
 The session's stored `SessionConfig` (``config_json``: task, human model + parameters, seed,
 rates) is re-run in memory (`run_session(config, None)`, no file written) with only the learner

@@ -1,4 +1,4 @@
-"""`evaluate`: score learners on every session of a dataset (DESIGN.md §8, `phri evaluate`).
+"""`evaluate`: score learners on every session of a dataset (docs/metrics.md, `phri evaluate`).
 
 Steps, in this order (nothing is written before step 5, so a failed run writes nothing):
 

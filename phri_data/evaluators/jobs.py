@@ -26,7 +26,7 @@ from phri_data.errors import PhriDataError
 from phri_data.evaluators.replay import ScoredRun
 
 MODES: Final = ("replay", "closed-loop")
-"""Evaluation modes (DESIGN.md §8)."""
+"""Evaluation modes (docs/metrics.md)."""
 
 LEARNER_RNG_CHILD: Final = 3
 """Index of the learner's stream among the 4 children of SeedSequence([seed, index])."""

@@ -1,4 +1,4 @@
-"""Metric definitions of DESIGN.md §8, as pure functions over arrays.
+"""Metric definitions (docs/metrics.md), as pure functions over arrays.
 
 Column names are fixed (`METRIC_COLUMNS`) so that the recorder's `sessions.parquet`, the
 evaluator's `metrics.parquet` and every report agree.
@@ -41,7 +41,7 @@ METRIC_COLUMNS: Final = (
     "weight_path",
     "undo_count",
 )
-"""Metric column names, in report order (DESIGN.md §8)."""
+"""Metric column names, in report order (docs/metrics.md)."""
 
 KEY_COLUMNS: Final = ("session_id", "learner", "task", "mode")
 

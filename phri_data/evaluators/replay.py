@@ -1,4 +1,4 @@
-"""Replay (open-loop) scoring of a learner on a recorded session (DESIGN.md §8).
+"""Replay (open-loop) scoring of a learner on a recorded session (docs/metrics.md).
 
 The session's logged interaction samples (`phri_data.learners.observations.interaction_samples`,
 10 Hz, exactly what the online learner saw) are fed to a fresh learner, reset on the session's

@@ -49,7 +49,7 @@ def render_report(r: ReportInput) -> str:
         "# phri-data evaluation",
         "",
         f"- dataset: `{r.dataset}` ({r.dataset_name})",
-        f"- mode: **{r.mode}** (DESIGN.md §8)",
+        f"- mode: **{r.mode}** (docs/metrics.md)",
         f"- learners: {', '.join(r.learners)}; paired tests against "
         f"{'`' + r.baseline + '`' if r.baseline else '(no baseline among the learners)'}",
         f"- sessions evaluated: {len(sessions)} (tasks: {', '.join(tasks) or '-'}); "

@@ -1,4 +1,4 @@
-"""Statistics of an evaluation (DESIGN.md §8): per learner × task × metric, and across learners.
+"""Statistics of an evaluation (docs/metrics.md): per learner × task × metric, and across learners.
 
 * `describe`: n, mean, SD (ddof = 1), bootstrap 95 % CI of the mean (`scipy.stats.bootstrap`,
   BCa, 9,999 resamples, generator seeded with `BOOTSTRAP_SEED`: the same data give the same

@@ -2,7 +2,7 @@
 
 * ``metrics.parquet`` (`METRICS_SCHEMA`): one row per session × learner: `KEY_COLUMNS`
   (session_id, learner, task, mode), ``status`` (`STATUS_OK` or `STATUS_NOT_APPLICABLE`) and
-  every `METRIC_COLUMNS` column under its DESIGN.md §8 name (null where the mode cannot report
+  every `METRIC_COLUMNS` column under its docs/metrics.md name (null where the mode cannot report
   it honestly, or the learner does not apply); counts are int64, everything else float64.
 * ``thetas.parquet`` (`THETAS_SCHEMA`): θ̂(t): session_id, learner, t_s (s; 0 after reset,
   then the end of every interaction sample), theta list<double> (F,) in the task's feature

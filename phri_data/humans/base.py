@@ -1,6 +1,6 @@
 """The `HumanModel` protocol, its registry, and helpers shared by every simulated human.
 
-How the session loop calls a model (DESIGN.md §5, §6): physics runs at 1 kHz in blocks of
+How the session loop calls a model (docs/simulation.md): physics runs at 1 kHz in blocks of
 100 ms. For the block [t0, t0 + 0.1 s) the loop passes, for each of the N physics sample times t,
 the EE state at ``t - params.reaction_delay_s`` (already simulated, hence the delay is >= 0.1 s).
 The model returns the wrench it applies at the EE (link 7 origin) at those N times, world axes:

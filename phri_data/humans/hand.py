@@ -1,4 +1,4 @@
-"""The human hand: true motion and its noisy motion-capture measurement (DESIGN.md §5).
+"""The human hand: true motion and its noisy motion-capture measurement (docs/simulation.md).
 
 Model (world frame, metres, seconds; sampled at the motion-capture rate, default 100 Hz = every
 10th 1 kHz physics sample, see `HandMotion.decimation`):

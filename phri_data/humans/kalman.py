@@ -1,4 +1,4 @@
-"""Constant-acceleration Kalman predictor of the hand position (filterpy; DESIGN.md §5).
+"""Constant-acceleration Kalman predictor of the hand position (filterpy; docs/simulation.md).
 
 State x (9,) = [p_x, v_x, a_x, p_y, v_y, a_y, p_z, v_z, a_z] (m, m/s, m/s², world frame). Per
 axis F = [[1, dt, dt²/2], [0, 1, dt], [0, 0, 1]], H = [1, 0, 0]; Q = Q_discrete_white_noise(

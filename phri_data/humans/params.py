@@ -6,7 +6,7 @@ human; typical pushes are 10–40 N at the EE, which at the arm's 0.4–0.8 m le
 shoulder/elbow joint torques of 4–30 N·m around the study's 8 N·m interaction threshold.
 """
 
-# Field names carry SI units (DESIGN.md §2: max_force_N, stiffness_N_m), hence mixedCase.
+# Field names carry SI units (docs/simulation.md: max_force_N, stiffness_N_m), hence mixedCase.
 
 from __future__ import annotations
 

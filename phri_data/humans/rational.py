@@ -1,4 +1,4 @@
-"""The Boltzmann-rational spring-damper human (DESIGN.md §5); every preset is this class.
+"""The Boltzmann-rational spring-damper human (docs/simulation.md); every preset is this class.
 
 Per physics sample t (inputs are the EE state observed at t - d, d = reaction_delay_s):
 

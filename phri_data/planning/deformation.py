@@ -13,9 +13,9 @@ moves (nor does waypoint 0, the current start), and H is not renormalised after 
 
 μ: `DEFAULT_MU_RAD_PER_NM` = 0.01 rad/(N·m). The study code (``Planner.alpha``) used a step of
 magnitude 0.01 with a negative sign, applied to the torques as the Jaco reported them; here
-u_H is the torque the human applies (τ_H = Jᵀ F_H, DESIGN §6), so a push moves the plan along
-u_H and μ is positive. To replay the study's own ``force/`` logs with the study's sign, use
-`STUDY_LOG_MU_RAD_PER_NM` = −0.01.
+u_H is the torque the human applies (τ_H = Jᵀ F_H, docs/simulation.md), so a push moves the
+plan along u_H and μ is positive. To replay the study's own ``force/`` logs with the study's
+sign, use `STUDY_LOG_MU_RAD_PER_NM` = −0.01.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Record a dataset of simulated sessions (`phri record`), one session per task.
 
-Layout and crash safety (DESIGN.md §9): each session's MCAP is written to
+Layout and crash safety (docs/format.md): each session's MCAP is written to
 ``sessions/<id>.mcap`` and flushed every simulated second; its ``tables/steps/<id>.parquet`` is
 written atomically when it completes. The parent process then, in session order, atomically
 rewrites ``tables/{sessions,corrections,plans}.parquet`` and ``dataset.json``, which lists only

@@ -1,4 +1,5 @@
-"""The simulated session loop (DESIGN.md §6): MuJoCo physics, impedance tracking, human, learner.
+"""The simulated session loop (docs/simulation.md): MuJoCo physics, impedance tracking, human,
+learner.
 
 Timing. Physics runs at 1 kHz and is rolled out in C (`mujoco.rollout`) in blocks of
 ``block_s`` = 100 ms. Sample k of the 1 kHz streams, at t_k = k ms, is the state *before* physics

@@ -1,4 +1,4 @@
-"""What a session did, recorded as it runs, and its summary metrics (DESIGN.md §8 columns)."""
+"""What a session did, recorded as it runs, and its summary metrics (docs/metrics.md columns)."""
 
 from __future__ import annotations
 

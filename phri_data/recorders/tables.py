@@ -1,4 +1,4 @@
-"""Parquet tables of a dataset (DESIGN.md §9), written atomically and byte-deterministically.
+"""Parquet tables of a dataset (docs/format.md), written atomically and byte-deterministically.
 
 * ``tables/steps/<session_id>.parquet``: one row per 1 kHz sample, columns from `StepBlock`
   (`STEPS_SCHEMA`: session_id string, t_ns int64 ns, fixed_size_list<double>[7] joints,

@@ -22,7 +22,7 @@ F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 
 FORMAT_VERSION: Final = "1.1.0"
-"""Semver of the on-disk dataset format (DESIGN.md §9). 1.1.0: ``dataset.json`` may hold
+"""Semver of the on-disk dataset format (docs/format.md). 1.1.0: ``dataset.json`` may hold
 ``provenance`` (package versions, `phri_data.provenance`)."""
 
 EVENT_KINDS: Final = ("correction_start", "correction_end", "replan", "goal_reached", "session_end")

@@ -1,4 +1,4 @@
-"""The session MCAP topic table (DESIGN.md §9) and the Arrow schemas, both from the records.
+"""The session MCAP topic table (docs/format.md) and the Arrow schemas, both from the records.
 
 `TOPICS` lists every channel of a session file in channel-id order: topic name, ROS 2 type,
 message encoding ("cdr") and rate, plus which record fields feed it; the ``*_messages``

@@ -1,4 +1,4 @@
-"""Tasks: features Φ with analytic gradients, geometry, start/goal, θ*, θ0 (DESIGN §4).
+"""Tasks: features Φ with analytic gradients, geometry, start/goal, θ*, θ0 (docs/simulation.md).
 
 ``TASKS.get("cup")`` returns a `Task` instance. Registered here, explicitly:
 CoRL 2017 study tasks (``kind = "objective"``) ``human`` (0), ``cup`` (1), ``table`` (2),

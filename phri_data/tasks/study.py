@@ -12,8 +12,8 @@ weight is fixed at 1 (gain 0, clip [1, 1]); the task weight starts at θ0 = 0 an
 | `table`  | 2  | table   | pick_basic → place_lower   | [1, 1]   | 2      |
 | `laptop` | 3  | laptop  | pick_basic → place_higher  | [1, 10]  | 100    |
 
-The study gives θ* and α for cup, table and laptop (DESIGN §4); the familiarisation task
-``human`` has the same keep-out form as ``laptop`` (disc of 0.4 m around (0, 0.2)), so it takes
+The study gives θ* and α for cup, table and laptop (docs/simulation.md); the familiarisation
+task ``human`` has the same keep-out form as ``laptop`` (disc of 0.4 m around (0, 0.2)), so it takes
 the laptop's θ* = 10 and α = 100 (a choice of this package, not a study number).
 
 HRI 2018 (Bajcsy et al., "Learning from Physical Human Corrections, One Feature at a Time"):

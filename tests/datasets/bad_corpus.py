@@ -1,4 +1,5 @@
-"""The corpus of bad datasets (DESIGN.md §10), each built from one small *recorded* dataset.
+"""The corpus of bad datasets every `phri dataset` command must refuse in one line, each built
+from one small *recorded* dataset.
 
 ``record_small(out)`` records 2 sessions of cup/none (3 s, seed 0) with the real recorder;
 ``build(name, source, dest)`` copies it to ``dest`` and applies one damage. Every case says what

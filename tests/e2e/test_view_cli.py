@@ -1,4 +1,4 @@
-"""`phri view`: the .rrd of a session verifies and holds every layer DESIGN.md §9 asks for."""
+"""`phri view`: the .rrd of a session verifies and holds every layer `phri view` adds."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """Importers of real study logs (one `StudyImporter` protocol, one registry `IMPORTERS`).
 
 ``IMPORTERS.get("iact-corl2017")()`` builds an importer; `import_study` turns a study folder into
-an ordinary phri-data dataset (DESIGN.md §9). Registered here, explicitly:
+an ordinary phri-data dataset (docs/format.md). Registered here, explicitly:
 
 * ``iact-corl2017`` — Bajcsy et al., CoRL 2017 (`phri_data.datasets.importers.iact_corl2017`);
 * ``iact-hri2018`` — Bajcsy et al., HRI 2018 (`phri_data.datasets.importers.iact_hri2018`).

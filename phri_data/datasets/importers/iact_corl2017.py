@@ -11,11 +11,11 @@ Mapping onto phri-data:
 
 * tasks: T = 0, 1, 2, 3 -> registered tasks ``human``, ``cup``, ``table``, ``laptop`` (the
   familiarisation task is imported too: its files exist for every participant);
-* methods: A -> learner ``none``, B -> learner ``map`` (DESIGN.md §7: the study's conditions);
+* methods: A -> learner ``none``, B -> learner ``map`` (docs/learners.md: the study's conditions);
 * ``task1.csv``..``task3.csv`` (the "optimal" demonstrations) -> one reference session per task,
   ``corl2017-optimal-<task>`` (learner ``optimal``, human ``reference``);
 * ``jaco_dynamics.urdf`` is not read: every session is put on the project's JACO2 twin, whose
-  kinematics match it within 1 mm (DESIGN.md §3).
+  kinematics match it within 1 mm (docs/simulation.md).
 
 Quirks of the files, all handled here:
 

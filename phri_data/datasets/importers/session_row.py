@@ -1,6 +1,6 @@
 """The ``tables/sessions.parquet`` row and the metadata facts of an imported session.
 
-Summary row (DESIGN.md §8 columns, definitions of `phri_data.evaluators.metrics`):
+Summary row (docs/metrics.md columns, definitions of `phri_data.evaluators.metrics`):
 effort_l2_Nm / effort_abs_Nm over the interaction samples; interaction_time_s = number of
 interaction samples × 0.1 s (the study's sample period); task_cost (sum of the task features)
 and efficiency_cost over *every* tracked sample, summed excluding the first — the study's own

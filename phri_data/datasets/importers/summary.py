@@ -2,9 +2,9 @@
 methods A (impedance only) and B (online learning), next to the paper's ratios (`phri demo`).
 
 Read through the dataset's read-only DuckDB view ``sessions`` (`phri_data.datasets.sql`;
-columns of DESIGN.md §8; the method is the study's letter in ``human_params_json``). Reference
-sessions (the optimal demonstrations) give the ``optimal`` line's cost. The study's ratios A/B
-are `phri_data.evaluators.reference`'s.
+metric columns of docs/metrics.md; the method is the study's letter in
+``human_params_json``). Reference sessions (the optimal demonstrations) give the ``optimal``
+line's cost. The study's ratios A/B are `phri_data.evaluators.reference`'s.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@
    absolute paths, no symlink out of the dataset), checksums, session ids.
 2. Every listed file: present, the listed size and sha256; then its content:
    MCAPs with `check_mcap` (summary, chunk CRCs, every chunk's start and end time and every
-   message index entry against the messages inside, the DESIGN.md §9 topics and schema names,
+   message index entry against the messages inside, the topics of docs/format.md and schema names,
    profile ``ros2``, the ``session`` Metadata naming the file's session, the ``config.json``
    attachment); Parquet tables with `verify_tables`.
 3. The tables against the manifest and each other: one sessions row per listed session, each

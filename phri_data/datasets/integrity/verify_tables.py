@@ -1,7 +1,7 @@
 """Content checks of the Parquet tables, for `phri dataset verify` (one line per problem).
 
 Each function takes an already-read table and returns problem lines without the file name
-(the caller prefixes it). Checks (DESIGN.md §9 layout):
+(the caller prefixes it). Checks (docs/format.md layout):
 
 * steps (`check_steps`): the `STEPS_SCHEMA` columns, one session id (the file's), no nulls,
   ``t_ns`` strictly increasing, every number finite;

@@ -1,6 +1,6 @@
 """Decode a session MCAP back into the record types (the inverse of the session writer).
 
-`decode_session` reads a complete session file (DESIGN.md §9 topics) and returns its
+`decode_session` reads a complete session file (docs/format.md) and returns its
 `StepBlock` (1 kHz streams), `PlanRecord`s, `ThetaRecord`s, `EventRecord`s, the ``session``
 Metadata and the ``config.json`` attachment, from which `phri dataset repair` regenerates the
 Parquet tables. The four 1 kHz streams are decoded with the writer's own fixed layouts
