@@ -28,6 +28,7 @@ import numpy as np
 
 from phri_data.errors import LearnerError
 from phri_data.learners.base import Array, LearnerContext, Observation
+from phri_data.learners.settings import check_int_range, is_number
 from phri_data.planning.trajectory import Trajectory
 
 SIM_MU_RAD_PER_NM = 0.002
@@ -43,19 +44,11 @@ MAX_N_DEFORM = 100
 def check_deformation_settings(name: str, mu: float | None, n_deform: int) -> None:
     """Raise `LearnerError` naming the learner, parameter and value for a bad μ or n
     (μ None: the learner profile's step, always valid)."""
-    number = isinstance(mu, int | float | np.floating) and not isinstance(mu, bool)
-    if mu is not None and not (number and 0 < mu <= MAX_MU_RAD_PER_NM):  # NaN fails the comparison
+    if mu is not None and not (is_number(mu) and 0 < mu <= MAX_MU_RAD_PER_NM):  # NaN fails
         raise LearnerError(
             f"{name}: deformation step mu must be in (0, {MAX_MU_RAD_PER_NM}] rad/(N·m), got {mu!r}"
         )
-    if (
-        isinstance(n_deform, bool)
-        or not isinstance(n_deform, int)
-        or not 1 <= n_deform <= MAX_N_DEFORM
-    ):
-        raise LearnerError(
-            f"{name}: n_deform must be an integer in [1, {MAX_N_DEFORM}], got {n_deform!r}"
-        )
+    check_int_range(name, "n_deform", n_deform, 1, MAX_N_DEFORM)
 
 
 def correction_feature_change(

@@ -58,6 +58,7 @@ from phri_data.learners.map_update import (
     correction_feature_change,
 )
 from phri_data.learners.onefeat import free_weights
+from phri_data.learners.settings import check_int_range, is_number
 from phri_data.planning.trajectory import Trajectory
 
 DEFAULT_N_GRID = 11
@@ -94,21 +95,14 @@ class QmdpLearner:
         replan_tol: float = DEFAULT_REPLAN_TOL,
     ) -> None:
         check_deformation_settings(self.name, mu, n_deform)
-        if (
-            isinstance(n_grid, bool)
-            or not isinstance(n_grid, int)
-            or not 2 <= n_grid <= MAX_GRID_POINTS
-        ):
-            raise LearnerError(
-                f"{self.name}: n_grid must be an integer in [2, {MAX_GRID_POINTS}], got {n_grid!r}"
-            )
-        if beta is not None and not (_is_number(beta) and 0 < beta <= MAX_BETA):
+        check_int_range(self.name, "n_grid", n_grid, 2, MAX_GRID_POINTS)
+        if beta is not None and not (is_number(beta) and 0 < beta <= MAX_BETA):
             raise LearnerError(
                 f"{self.name}: beta must be in (0, {MAX_BETA:g}] (or None), got {beta!r}"
             )
-        if not (_is_number(switch_prob) and 0.0 < switch_prob <= 1.0):
+        if not (is_number(switch_prob) and 0.0 < switch_prob <= 1.0):
             raise LearnerError(f"{self.name}: switch_prob must be in (0, 1], got {switch_prob!r}")
-        if not (_is_number(replan_tol) and 0.0 <= replan_tol < math.inf):
+        if not (is_number(replan_tol) and 0.0 <= replan_tol < math.inf):
             raise LearnerError(
                 f"{self.name}: replan_tol must be finite and >= 0, got {replan_tol!r}"
             )
@@ -273,8 +267,3 @@ class QmdpLearner:
 
 def _as_list(values: Array | None) -> list[float] | None:
     return None if values is None else [float(v) for v in values]
-
-
-def _is_number(value: object) -> bool:
-    """A real number (int or float, not bool); NaN and inf still need a range check."""
-    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
