@@ -18,12 +18,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Final
+from typing import TYPE_CHECKING, Any, Final
 
 import numpy as np
+from numpy.typing import NDArray
 
 from phri_data.errors import PhriDataError
 from phri_data.evaluators.replay import ScoredRun
+
+if TYPE_CHECKING:
+    from phri_data.datasets.mcapfile.decode import DecodedSession
+    from phri_data.learners.base import LearnerContext, Observation
+    from phri_data.learners.profiles import SessionLog
+    from phri_data.schema.records import StepBlock
 
 MODES: Final = ("replay", "closed-loop")
 """Evaluation modes (docs/metrics.md)."""
@@ -82,8 +89,23 @@ class JobOutcome:
 def run_job(job: EvalJob) -> JobOutcome:
     """Score `job` (replay or closed-loop); PhriDataErrors come back as `JobOutcome.error`."""
     try:
-        run = _closed_loop(job) if job.mode == "closed-loop" else _replay(job)
-        study = _study(job, run) if job.mode == "replay" else None
+        if job.mode == "closed-loop":
+            run, study = _closed_loop(job), None
+        else:
+            from phri_data.evaluators.replay import replay_learner
+            from phri_data.learners.factory import make_learner
+
+            log = _study_log(job)
+            replay = _replay_inputs(job, log)
+            run = replay_learner(
+                make_learner(job.learner, dict(job.learner_params)),
+                replay.context,
+                replay.observations,
+                replay.theta_star,
+                learner_rng(job),
+                replay.scoring,
+            )
+            study = _study(job, run, log, replay)
     except PhriDataError as err:
         return JobOutcome(
             session_id=job.session_id,
@@ -101,17 +123,52 @@ def run_job(job: EvalJob) -> JobOutcome:
     )
 
 
-def _study(job: EvalJob, run: ScoredRun) -> dict[str, Any] | None:
+def _study_log(job: EvalJob) -> DecodedSession | None:
+    """The imported session's MCAP (the study robot's weights and plans), or None."""
+    if not (job.logged and job.mcap_path):
+        return None
+    from phri_data.datasets.mcapfile.decode import decode_session
+
+    return decode_session(Path(job.mcap_path))
+
+
+@dataclass(frozen=True)
+class ReplayInputs:
+    """What a replay feeds the learner: the context (a study log's plans in force when the
+    profile replays them), the context the scores plan with, the observations, θ* (F,)."""
+
+    context: LearnerContext
+    scoring: LearnerContext
+    observations: list[Observation]
+    theta_star: NDArray[np.float64]
+
+
+def _study(
+    job: EvalJob, run: ScoredRun, log: DecodedSession | None, replay: ReplayInputs
+) -> dict[str, Any] | None:
     """The replay against the study robot's logged weights (None: not a study condition's
     learner on an imported session, or a learner without weights)."""
-    if not (job.logged and job.mcap_path and job.learner == job.condition) or run.theta is None:
+    if log is None or job.learner != job.condition or run.theta is None:
         return None
-    from phri_data.evaluators.study_agreement import agreement, study_weight_history
+    from phri_data.evaluators.study_agreement import (
+        agreement,
+        forced_updates,
+        study_weight_history,
+    )
+    from phri_data.learners.factory import make_learner
     from phri_data.tasks import TASKS
 
-    study_t, study_theta = study_weight_history(Path(job.mcap_path))
+    study_t, study_theta = study_weight_history(log)
     if len(study_t) == 0 or study_theta.shape[1] != run.theta.shape[1]:
         return None
+    forced = forced_updates(
+        make_learner(job.learner, dict(job.learner_params)),
+        replay.context,
+        replay.observations,
+        study_t,
+        study_theta,
+        learner_rng(job),
+    )
     task = TASKS.get(job.task)
     return agreement(
         run.t_s,
@@ -121,15 +178,37 @@ def _study(job: EvalJob, run: ScoredRun) -> dict[str, Any] | None:
         np.asarray(task.theta_min, dtype=np.float64),
         np.asarray(task.theta_max, dtype=np.float64),
         np.asarray(task.update_gain, dtype=np.float64),
+        forced,
     )
 
 
-def _replay(job: EvalJob) -> ScoredRun:
+def session_log(log: DecodedSession, steps: StepBlock) -> SessionLog:
+    """The robot log of an imported session: its logged plans (kind "planned", time order),
+    the times of its joint readings (steps rows without human torque: the tracked samples)
+    and of its interaction samples (rows with one)."""
+    from phri_data.learners.profiles import LoggedPlan, SessionLog
+    from phri_data.planning.trajectory import Trajectory
+
+    plans = tuple(
+        LoggedPlan(
+            p.t_ns / 1e9,
+            Trajectory(
+                np.asarray(p.waypoints_rad, dtype=np.float64),
+                (np.asarray(p.waypoint_t_ns, dtype=np.float64) - p.waypoint_t_ns[0]) / 1e9,
+            ),
+        )
+        for p in sorted(log.plans, key=lambda p: p.t_ns)
+        if p.kind == "planned"
+    )
+    t_s = np.asarray(steps.t_ns, dtype=np.float64) / 1e9
+    touched = np.any(np.asarray(steps.tau_human_Nm) != 0.0, axis=1)
+    return SessionLog(plans=plans, angle_t_s=t_s[~touched], interaction_t_s=t_s[touched])
+
+
+def _replay_inputs(job: EvalJob, log: DecodedSession | None) -> ReplayInputs:
     from phri_data.datasets.reader import parse_session_config
     from phri_data.errors import DatasetError
-    from phri_data.evaluators.replay import replay_learner
     from phri_data.learners.context import build_learner_context
-    from phri_data.learners.factory import make_learner
     from phri_data.learners.observations import interaction_samples, logged_samples
     from phri_data.recorders.tables import read_steps_table
     from phri_data.robot.kinematics import ArmKinematics
@@ -143,7 +222,11 @@ def _replay(job: EvalJob) -> ScoredRun:
     if sid and sid != job.session_id:
         raise DatasetError(f"{job.steps_path}: holds session {sid!r}, not {job.session_id!r}")
     task = TASKS.get(job.task)
-    context = build_learner_context(task, ArmKinematics(), job.profile)
+    kinematics = ArmKinematics()
+    scoring = build_learner_context(task, kinematics, job.profile)
+    context = scoring
+    if log is not None:
+        context = build_learner_context(task, kinematics, job.profile, session_log(log, steps))
     theta_star = np.asarray(
         task.theta_star if job.theta_star is None else job.theta_star, dtype=np.float64
     )
@@ -156,8 +239,7 @@ def _replay(job: EvalJob) -> ScoredRun:
         observations = logged_samples(steps)
     else:
         observations = interaction_samples(steps, round(block_s / PHYSICS_DT_S))
-    learner = make_learner(job.learner, dict(job.learner_params))
-    return replay_learner(learner, context, observations, theta_star, learner_rng(job))
+    return ReplayInputs(context, scoring, observations, theta_star)
 
 
 def _closed_loop(job: EvalJob) -> ScoredRun:

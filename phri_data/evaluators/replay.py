@@ -51,12 +51,16 @@ def replay_learner(
     observations: Sequence[Observation],
     theta_star: Array,
     rng: np.random.Generator,
+    scoring: LearnerContext | None = None,
 ) -> ScoredRun:
     """Reset `learner` on `context`, feed it `observations` in order and score it (see module).
 
-    theta_star (F,) is the session's true weight vector (cost form).
+    theta_star (F,) is the session's true weight vector (cost form); scoring: the context
+    whose planner the scores plan with (None: `context`; a context that replays logged plans
+    gives the profile's own planner here).
     """
     context = memoized_full_plans(context)
+    scoring = context if scoring is None else memoized_full_plans(scoring)
     learner.reset(context, rng)
     t_s = [0.0]
     history: list[Array | None] = [_copy(learner.theta_)]
@@ -69,7 +73,7 @@ def replay_learner(
     thetas = None
     if all(h is not None for h in history):
         thetas = np.array(history, dtype=np.float64)
-        row.update(theta_scores(context, thetas, np.asarray(theta_star, dtype=np.float64)))
+        row.update(theta_scores(scoring, thetas, np.asarray(theta_star, dtype=np.float64)))
     return ScoredRun(metrics=row, t_s=np.array(t_s, dtype=np.float64), theta=thetas)
 
 

@@ -10,39 +10,74 @@ per learned feature i (update gain ≠ 0), with tolerance tol_i = `TOLERANCE_FRA
 * ``n_updates``: logged study updates (entries after the initial one);
 * ``step_agreement``: fraction of them where the replayed estimate in force at the logged
   time (the last replayed θ̂ at or before it) is within tol_i of the logged one on every
-  learned feature; ``exact_agreement``: the same within `EXACT_TOLERANCE` = 1e-4;
+  learned feature;
+* ``update_agreement``: update by update, from the study robot's own state: fraction of the
+  logged updates that the learner, given the logged θ in force before the interaction sample
+  (`forced_updates`) and the profile's plan in force, reproduces within `EXACT_TOLERANCE` =
+  1e-4 on every learned feature. A free replay carries every earlier difference forward; this
+  one checks each update on its own;
 * ``final_diff``: max_i |θ̂_final,i − θ_study_final,i| (weights, the feature's unit⁻¹);
   ``within_target``: final_diff ≤ tol_i on every learned feature.
 
 `summary_rows` groups these per task × condition × learner × profile (n, sessions within
-target, median final difference, mean step agreement).
+target, median final difference, mean step agreement, update agreement over all updates).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Final
+from typing import TYPE_CHECKING, Any, Final
 
 import numpy as np
 from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from phri_data.datasets.mcapfile.decode import DecodedSession
+    from phri_data.learners.base import Learner, LearnerContext, Observation
 
 Array = NDArray[np.float64]
 
 TOLERANCE_FRACTION: Final = 0.05
 """Tolerance of a weight as a fraction of its clip range (the issue-11 targets: 0.05 / 0.5)."""
 EXACT_TOLERANCE: Final = 1e-4
-"""Tolerance of an "exact" step agreement (the HRI 2018 reconstruction target)."""
+"""Tolerance of an exact update agreement (the HRI 2018 reconstruction target)."""
 
 
-def study_weight_history(mcap_path: Path) -> tuple[Array, Array]:
+def study_weight_history(session: DecodedSession) -> tuple[Array, Array]:
     """(t_s (K,), θ (K, F)) the study robot logged, from the session MCAP's /learner/theta."""
-    from phri_data.datasets.mcapfile.decode import decode_session
-
-    thetas = decode_session(mcap_path).thetas
+    thetas = session.thetas
     t = np.array([r.t_ns / 1e9 for r in thetas], dtype=np.float64)
     th = np.array([np.asarray(r.theta, dtype=np.float64) for r in thetas], dtype=np.float64)
     return t, th.reshape(len(thetas), -1)
+
+
+def forced_updates(
+    learner: Learner,
+    context: LearnerContext,
+    observations: Sequence[Observation],
+    study_t_s: Array,
+    study_theta: Array,
+    rng: np.random.Generator,
+) -> Array:
+    """(K − 1, F): for each logged update k = 1 .. K − 1, the learner's estimate after the
+    first interaction sample that updates it from the study's state, i.e. with ``theta_`` set
+    to the logged θ in force (the last logged at or before the sample) before every
+    interacting sample; NaN where it made no update before the next logged one. The learner
+    must read ``theta_`` when it updates (``map``, ``map-onefeat``)."""
+    learner.reset(context, rng)
+    out = np.full((max(len(study_t_s) - 1, 0), study_theta.shape[1]), np.nan)
+    for obs in observations:
+        if not obs.interacting:
+            continue
+        k = max(int(np.searchsorted(study_t_s, obs.t_s, side="right")) - 1, 0)
+        learner.theta_ = np.array(study_theta[k], dtype=np.float64)
+        version = learner.plan_version_
+        learner.observe(obs)
+        if learner.plan_version_ != version and k < len(out) and np.isnan(out[k]).all():
+            theta = learner.theta_
+            out[k] = np.nan if theta is None else theta
+    return out
 
 
 def agreement(
@@ -53,10 +88,12 @@ def agreement(
     theta_min: Array,
     theta_max: Array,
     update_gain: Array,
+    forced: Array | None = None,
 ) -> dict[str, Any]:
     """The comparison of the module docstring. run_t_s (N,), run_theta (N, F): the replay's
     θ̂(t) (N ≥ 1, times non-decreasing); study_t_s (K,), study_theta (K, F): the log (K ≥ 1);
-    theta_min / theta_max / update_gain (F,) of the task (learned: gain ≠ 0)."""
+    theta_min / theta_max / update_gain (F,) of the task (learned: gain ≠ 0); forced
+    (K − 1, F): `forced_updates` (None: no update agreement)."""
     learned = np.asarray(update_gain) != 0
     tol = TOLERANCE_FRACTION * (np.asarray(theta_max) - np.asarray(theta_min))
     k = np.searchsorted(run_t_s, study_t_s[1:], side="right") - 1
@@ -64,10 +101,14 @@ def agreement(
     diff = np.abs(in_force - study_theta[1:])[:, learned]
     final = np.abs(run_theta[-1] - study_theta[-1])[learned]
     n = len(diff)
+    exact = None
+    if forced is not None and n:
+        forced_diff = np.abs(forced - study_theta[1:])[:, learned]
+        exact = float(np.mean(np.all(forced_diff <= EXACT_TOLERANCE, axis=1)))  # NaN fails
     return {
         "n_updates": n,
         "step_agreement": float(np.mean(np.all(diff <= tol[learned], axis=1))) if n else None,
-        "exact_agreement": float(np.mean(np.all(diff <= EXACT_TOLERANCE, axis=1))) if n else None,
+        "update_agreement": exact,
         "final_diff": float(final.max()) if final.size else 0.0,
         "within_target": bool(np.all(final <= tol[learned])),
         "learner_final": [float(v) for v in run_theta[-1]],
@@ -77,7 +118,8 @@ def agreement(
 
 def summary_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """Per task × condition × learner × profile: n, within_target (count), median final_diff,
-    mean step and exact agreement (over sessions with updates), sorted by the keys."""
+    mean step agreement (over sessions with updates) and update agreement (over all their
+    updates), sorted by the keys."""
     groups: dict[tuple[str, str, str, str], list[Mapping[str, Any]]] = {}
     for r in rows:
         key = (str(r["task"]), str(r["condition"]), str(r["learner"]), str(r["profile"]))
@@ -85,7 +127,9 @@ def summary_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     out = []
     for (task, condition, learner, profile), items in sorted(groups.items()):
         steps = [i["step_agreement"] for i in items if i["step_agreement"] is not None]
-        exact = [i["exact_agreement"] for i in items if i["exact_agreement"] is not None]
+        forced = [i for i in items if i["update_agreement"] is not None]
+        n_forced = sum(int(i["n_updates"]) for i in forced)
+        matched = sum(float(i["update_agreement"]) * int(i["n_updates"]) for i in forced)
         out.append(
             {
                 "task": task,
@@ -96,7 +140,7 @@ def summary_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
                 "within_target": sum(bool(i["within_target"]) for i in items),
                 "median_final_diff": float(np.median([i["final_diff"] for i in items])),
                 "mean_step_agreement": float(np.mean(steps)) if steps else None,
-                "mean_exact_agreement": float(np.mean(exact)) if exact else None,
+                "update_agreement": matched / n_forced if n_forced else None,
             }
         )
     return out
@@ -114,18 +158,19 @@ def render(rows: Sequence[Mapping[str, Any]], plot: str | None) -> list[str]:
         "learner profile named (see `phri_data.learners.profiles`). Within target: final "
         f"weights within {TOLERANCE_FRACTION:g} × the clip range of the study robot's on every "
         "learned feature; step agreement: fraction of the study's logged updates matched to "
-        f"that tolerance (exact: within {EXACT_TOLERANCE:g}). Per session: "
-        "`study_sessions.parquet`.",
+        "that tolerance by the free replay; update agreement: fraction of all the logged "
+        f"updates reproduced within {EXACT_TOLERANCE:g}, each from the study robot's own "
+        "weights. Per session: `study_sessions.parquet`.",
         "",
         "| task | condition | learner | profile | n | within target | median final diff | "
-        "step agreement | exact agreement |",
+        "step agreement | update agreement |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         out.append(
             f"| {r['task']} | {r['condition']} | {r['learner']} | {r['profile']} | {r['n']} | "
             f"{r['within_target']}/{r['n']} | {r['median_final_diff']:.3g} | "
-            f"{_pct(r['mean_step_agreement'])} | {_pct(r['mean_exact_agreement'])} |"
+            f"{_pct(r['mean_step_agreement'])} | {_pct(r['update_agreement'])} |"
         )
     if plot:
         out += ["", f"![final weights, replay vs study robot]({plot})"]
@@ -174,7 +219,7 @@ def write_outputs(out_dir: Path, rows: Sequence[Mapping[str, Any]]) -> list[str]
             *[(k, pa.string()) for k in ("session_id", "task", "condition", "learner", "profile")],
             ("n_updates", pa.int64()),
             ("step_agreement", pa.float64()),
-            ("exact_agreement", pa.float64()),
+            ("update_agreement", pa.float64()),
             ("final_diff", pa.float64()),
             ("within_target", pa.bool_()),
             ("learner_final", pa.list_(pa.float64())),

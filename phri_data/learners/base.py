@@ -14,7 +14,7 @@ Learned state ends in ``_`` (scikit-learn style): ``theta_`` (current estimate o
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -60,7 +60,9 @@ class LearnerContext:
     clip of the weights; ``mu_rad_per_nm`` the default deformation step μ of the learners that
     deform (their ``mu`` setting overrides it); ``deform(plan, obs, mu, n)`` -> (ξ_R (W', 7),
     ξ_H Trajectory (W',)) over which ΔΦ = Φ(ξ_H) − Φ(ξ_R) is taken, or None when the profile
-    makes no update at this sample (e.g. the end of the plan).
+    makes no update at this sample (e.g. the end of the plan); ``feature_ranges`` the
+    profile's normalisation range per feature name (feature units; empty: none), used by the
+    one-feature update.
     """
 
     task_name: str
@@ -77,6 +79,7 @@ class LearnerContext:
     theta_min: Array
     mu_rad_per_nm: float
     deform: Callable[[Trajectory, Observation, float, int], tuple[Array, Trajectory] | None]
+    feature_ranges: Mapping[str, float]
 
 
 class Learner(Protocol):

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from phri_data.learners.base import LearnerContext
-from phri_data.learners.profiles import DEFAULT_PROFILE, HOLD_S, PROFILES
+from phri_data.learners.profiles import DEFAULT_PROFILE, HOLD_S, PROFILES, SessionLog
 from phri_data.robot.kinematics import ArmKinematics
 from phri_data.tasks import Task
 
@@ -11,8 +11,12 @@ __all__ = ["HOLD_S", "build_learner_context"]
 
 
 def build_learner_context(
-    task: Task, kinematics: ArmKinematics, profile: str = DEFAULT_PROFILE
+    task: Task,
+    kinematics: ArmKinematics,
+    profile: str = DEFAULT_PROFILE,
+    log: SessionLog | None = None,
 ) -> LearnerContext:
     """The context of `task` under the learner profile named `profile` (`PROFILES`: ``dense``,
-    ``corl2017``; an unknown name is a RegistryError listing the valid ones)."""
-    return PROFILES.get(profile).build(task, kinematics)
+    ``corl2017``, ``hri2018``; an unknown name is a RegistryError listing the valid ones).
+    log: a replayed session's robot log, for a profile that replays it."""
+    return PROFILES.get(profile).build(task, kinematics, log)

@@ -20,8 +20,9 @@ for every free weight i, under θ0 with θ_i raised to θ_max,i (the largest val
 reach); range_i is the spread max − min of Φ_i over those 1 + (#free) plans. A spread below
 `MIN_RANGE` (the reference plans do not move that feature) is replaced by 1.0, i.e. that
 feature is compared unnormalised. ``feature_ranges={"cup": 2.0, ...}`` overrides the computed
-range of the named features with per-task constants. With at most one free weight no reference
-plans are made and every range is 1.0.
+range of the named features with per-task constants; the learner profile may give ranges too
+(``hri2018``: the study's cup 1.876 and table 0.692), which the setting overrides. With at most
+one free weight, or a range given for every free feature, no reference plans are made.
 
 Defaults: μ = the learner profile's (as `map`: 0.002 rad/(N·m) ``dense``, 0.01
 ``corl2017``), n = 5 waypoints, α = task.update_gain, clip [θ_min, θ_max] of the profile;
@@ -139,11 +140,15 @@ class OneFeatureLearner(MapLearner):
         return int(np.argmax(score))
 
     def _reference_ranges(self, context: LearnerContext) -> Array:
-        """range_i (F,) from reference plans (module doc); ones with at most one free weight."""
-        n_features = len(context.feature_names)
-        ranges = np.ones(n_features)
+        """range_i (F,): the setting, else the profile's (``context.feature_ranges``), else
+        from reference plans (module doc; only made when a free feature has no range given);
+        ones with at most one free weight."""
+        given = {**context.feature_ranges, **self.feature_ranges}
+        ranges = np.ones(len(context.feature_names))
         free = free_weights(context)
-        if np.count_nonzero(free) > 1:
+        names = context.feature_names
+        missing = [f for f, k in zip(names, free, strict=True) if k and f not in given]
+        if np.count_nonzero(free) > 1 and missing:
             # The plan under θ0 is the initial plan (self._plan), already made by reset.
             _, plan0, theta0 = self._require()
             phis = [context.features(plan0.waypoints_rad)]
@@ -154,6 +159,6 @@ class OneFeatureLearner(MapLearner):
             spread = np.max(phis, axis=0) - np.min(phis, axis=0)
             ranges = np.where(spread > MIN_RANGE, spread, 1.0)
         for i, feature in enumerate(context.feature_names):
-            if feature in self.feature_ranges:
-                ranges[i] = self.feature_ranges[feature]
+            if feature in given:
+                ranges[i] = given[feature]
         return np.asarray(ranges, dtype=np.float64)

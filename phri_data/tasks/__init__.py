@@ -2,7 +2,8 @@
 
 ``TASKS.get("cup")`` returns a `Task` instance. Registered here, explicitly:
 CoRL 2017 study tasks (``kind = "objective"``) ``human`` (0), ``cup`` (1), ``table`` (2),
-``laptop`` (3) and the HRI 2018 task ``cup-table`` (two task features);
+``laptop`` (3); the HRI 2018 tasks ``hri-table`` (1) and ``cup-table`` (2), both with the
+cup and table features;
 collaborative RL tasks ``transport`` and ``reach``.
 """
 

@@ -1,4 +1,4 @@
-"""The four CoRL 2017 study tasks and the two-feature HRI 2018 task (`kind = "objective"`).
+"""The four CoRL 2017 study tasks and the two HRI 2018 tasks (`kind = "objective"`).
 
 Each CoRL task has two features, ``("efficiency", <task feature>)`` (see
 `phri_data.tasks.features`), cost form (the planner minimises θᵀΦ). θ = [1, w]: the efficiency
@@ -17,28 +17,35 @@ task ``human`` has the same keep-out form as ``laptop`` (disc of 0.4 m around (0
 the laptop's θ* = 10 and α = 100 (a choice of this package, not a study number).
 
 HRI 2018 (Bajcsy et al., "Learning from Physical Human Corrections, One Feature at a Time"):
-its task 1 (distance to the table only) is the CoRL `table` task (same start and goal, read off
-its logs); its task 2 corrects the cup orientation *and* the table distance at once, registered
-as ``cup-table`` (`study` = ``"hri2018"``, `study_task_id` = 2 in that study's numbering):
+the robot's hypothesis space held *both* the cup and the table feature in both of its tasks
+(``learnWeights``, trajopt_planner.py lines 738-755 of branch ``icra2017``: the study's task
+numbers 1 and 2 are its ``numFeat``, both run as ``EXP_TASK``), so both are registered with the
+features (efficiency, cup, table) (`study` = ``"hri2018"``, `study_task_id` in that study's
+numbering), and the study's T = 20 s (``self.T = 20.0``, pid_trajopt.py line 148), a waypoint
+every 0.5 s → 41 waypoints:
 
-| task      | id | features               | start → goal                   | θ*        | α         |
-|-----------|----|------------------------|--------------------------------|-----------|-----------|
-|`cup-table`| 2  | efficiency, cup, table | pick_basic_EEtilt → place_pose | [1, 1, 1] | [0, 2, 2] |
+| task        | id | wanted            | start → goal                   | θ*        | α         |
+|-------------|----|-------------------|--------------------------------|-----------|-----------|
+| `hri-table` | 1  | table only        | pick_basic → place_lower       | [1, 0, 1] | [0, 2, 2] |
+| `cup-table` | 2  | cup and table     | pick_basic_EEtilt → place_pose | [1, 1, 1] | [0, 2, 2] |
 
-Sources of the ``cup-table`` numbers: start and goal are the first and last waypoints of the
-study's original (t = 0) task-2 plans, identical in all 48 of its ``replanned/*.json`` logs:
-the start is pick_basic with the wrist turned to 200° (the study code's ``pick_basic_EEtilt``,
-so that the cup starts tilted); the study planned task 2 to an EE *pose* goal, and its plan
-ends at ``place_pose`` (within ~10° of place_lower; later replans end elsewhere near it);
-gains and maximum weights are the study code's
-``UPDATE_GAINS`` / ``MAX_WEIGHTS`` for 'table' and 'coffee' (2 and 1.0); θ* = the maximum weight
-on both features, the same convention as the CoRL tasks (θ* = MAX_WEIGHTS), since the person
-wants both corrections — inferred, the HRI 2018 code does not store a θ*. The study clipped
-these weights to [-1, 1]; the package's learners clip to [0, θ_max] as for every study task.
+Sources: ``hri-table`` has the CoRL `table` task's start and goal (pid_trajopt.py lines 166-178:
+``pick_basic`` → ``place_lower`` when ``numFeat`` is 1). For ``cup-table`` start and goal are
+the first and last waypoints of the study's original (t = 0) task-2 plans, identical in all 48
+of its ``replanned/*.json`` logs: the start is pick_basic with the wrist turned to 200° (the
+study code's ``pick_basic_EEtilt``, so that the cup starts tilted); the study planned task 2 to
+an EE *pose* goal, and its plan ends at ``place_pose`` (within ~10° of place_lower; later
+replans end elsewhere near it). Gains and maximum weights are the study code's (2.0 and 1.0,
+lines 733-734). θ* is the maximum weight on each feature the person was asked to correct and 0
+on the cup in task 1 (inferred from the task instructions, the HRI 2018 code stores no θ*), the
+same convention as the CoRL tasks (θ* = MAX_WEIGHTS). The study clipped these weights to
+[−1, 1]; the task's own clip is [0, θ_max] and the ``hri2018`` learner profile widens it to
+[−θ_max, θ_max] (`phri_data.learners.profiles.study`).
 
 Start/goal configurations are the study's, in degrees and its logged joint convention
 (`STUDY_CONFIGS_DEG`), converted to URDF radians by adding `STUDY_JOINT_OFFSET_RAD`.
-Timing: T = 15 s, a waypoint every 0.5 s → 31 waypoints (start = waypoint 0, goal = 30).
+Timing of the CoRL tasks: T = 15 s, a waypoint every 0.5 s → 31 waypoints (start = waypoint 0,
+goal = 30).
 """
 
 from __future__ import annotations
@@ -74,6 +81,9 @@ STUDY_CONFIGS_DEG: Final = {
 """Study start/goal configurations (degrees, study-logged joint convention)."""
 
 STUDY_DURATION_S: Final = 15.0
+"""T of the CoRL 2017 robot (s)."""
+HRI_DURATION_S: Final = 20.0
+"""T of the HRI 2018 robot (s; pid_trajopt.py line 148 of branch icra2017)."""
 STUDY_WAYPOINT_DT_S: Final = 0.5
 
 
@@ -215,6 +225,20 @@ HUMAN: Final = _study_task("human", 0, "human", "pick_shelf", "place_higher", 10
 CUP: Final = _study_task("cup", 1, "cup", "pick_shelf", "place_lower", 1.0, 2.0)
 TABLE: Final = _study_task("table", 2, "table", "pick_basic", "place_lower", 1.0, 2.0)
 LAPTOP: Final = _study_task("laptop", 3, "laptop", "pick_basic", "place_higher", 10.0, 100.0)
+HRI_TABLE: Final = StudyTask(
+    name="hri-table",
+    study_task_id=1,
+    feature_names=("efficiency", "cup", "table"),
+    theta0=(1.0, 0.0, 0.0),
+    theta_star=(1.0, 0.0, 1.0),
+    update_gain=(0.0, 2.0, 2.0),
+    theta_min=(1.0, 0.0, 0.0),
+    theta_max=(1.0, 1.0, 1.0),
+    start_q_rad=study_config_rad("pick_basic"),
+    goal_q_rad=study_config_rad("place_lower"),
+    duration_s=HRI_DURATION_S,
+    study="hri2018",
+)
 CUP_TABLE: Final = StudyTask(
     name="cup-table",
     study_task_id=2,
@@ -226,6 +250,7 @@ CUP_TABLE: Final = StudyTask(
     theta_max=(1.0, 1.0, 1.0),
     start_q_rad=study_config_rad("pick_basic_EEtilt"),
     goal_q_rad=study_config_rad("place_pose"),
+    duration_s=HRI_DURATION_S,
     study="hri2018",
 )
-STUDY_TASKS: Final = (HUMAN, CUP, TABLE, LAPTOP, CUP_TABLE)
+STUDY_TASKS: Final = (HUMAN, CUP, TABLE, LAPTOP, HRI_TABLE, CUP_TABLE)

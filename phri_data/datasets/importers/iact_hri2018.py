@@ -5,9 +5,10 @@ files without any other change).
 
 Layout: ``<kind>/<kind><P><T><M><k>.<ext>`` for 12 participants. Mapping onto phri-data:
 
-* tasks: T = 1 (one feature: distance to the table) -> registered task ``table`` (same start
-  and goal as CoRL 2017 task 2); T = 2 (two features: cup orientation and table distance) ->
-  registered task ``cup-table`` (`phri_data.tasks.study`);
+* tasks: T = 1 (one feature to correct: distance to the table) -> registered task
+  ``hri-table`` (same start and goal as CoRL 2017 task 2); T = 2 (two features: cup
+  orientation and table distance) -> registered task ``cup-table``. The robot learned the cup
+  *and* the table weight in both, so both tasks have both features (`phri_data.tasks.study`);
 * methods: A = update all features -> learner ``map``; B = update one feature at a time (the
   largest normalised change) -> learner ``map-onefeat``.
 
@@ -23,12 +24,13 @@ Quirks of the files, all handled here:
   other row, and so does the importer (rows 1, 3, 5, ... are kept, after checking that each
   dropped row repeats the torques of the row before it). ``tracked/`` is not affected.
 * ``weights/`` has no initial row: θ0 = 0 at t = 0 is prepended, like the efficiency weight 1.
-  Both tasks log *both* weights (the robot's hypothesis space was cup + table in both): for
-  task 1 (``table``) the cup weight is not a feature of the task and is kept in the facts
-  (``study_weights_final``); for task 2 the weights are θ = [1, w_cup, w_table].
+  Both tasks log *both* weights (the robot's hypothesis space was cup + table in both), so
+  θ = [1, w_cup, w_table] in both; the last logged pair is also kept in the facts
+  (``study_weights_final``).
 * ``replanned/*.json``: ``{"<time s>": [[q1..q7] per waypoint] or null}`` — every replan of the
   session (``"0.0"`` = the original plan); a null entry (a replan the study logged without a
-  plan) is skipped. Plans have 4 waypoints spread evenly over the 15 s plan. ``deformed/*.csv``
+  plan) is skipped. Plans have 4 waypoints spread evenly over the 20 s plan (``self.T = 20.0``,
+  pid_trajopt.py line 148 of branch icra2017). ``deformed/*.csv``
   is the last deformed plan, placed at the time of the last replan.
 * files in ``replanned/`` other than ``*.json`` (``replanned01A1.csv`` is an empty leftover of
   the conversion) are ignored and reported.
@@ -69,7 +71,7 @@ KINDS: Final = ("force", "tracked", "deformed", "weights", "replanned")
 REQUIRED: Final = ("force", "tracked", "weights")
 EXTENSIONS: Final = {**dict.fromkeys(KINDS, ".csv"), "replanned": ".json"}
 PATTERN: Final = re.compile(r"(\d+)(\d)([AB])(\d+)")
-TASK_NAMES: Final = {1: "table", 2: "cup-table"}
+TASK_NAMES: Final = {1: "hri-table", 2: "cup-table"}
 LEARNER_OF_METHOD: Final = {"A": "map", "B": "map-onefeat"}
 CONDITION_NAMES: Final = {
     "A": "online learning, all features updated",
@@ -78,11 +80,11 @@ CONDITION_NAMES: Final = {
 WEIGHT_NAMES: Final = ("cup", "table")
 """Columns 2 and 3 of ``weights/*.csv``."""
 DOUBLE_LOGGED_PARTICIPANTS: Final = range(0, 8)
-PLAN_DURATION_S: Final = 15.0
+PLAN_DURATION_S: Final = 20.0
 
 
 def session_id(key: SessionKey) -> str:
-    """``hri2018-p<PP>-<task>-<M><k>``, e.g. ``hri2018-p10-table-B2``."""
+    """``hri2018-p<PP>-<task>-<M><k>``, e.g. ``hri2018-p10-hri-table-B2``."""
     return study_session_id("hri2018", key, TASK_NAMES)
 
 
