@@ -80,9 +80,10 @@ def evaluate(
     ),
     profile: str = typer.Option(
         "",
-        help="Learner profile of the replay: dense (31 free waypoints, replanned from the "
-        "measured state) or corl2017 (the CoRL 2017 robot's planner and update rules). "
-        "Default: an imported session's study profile (iact-corl2017: corl2017), else dense.",
+        help="Learner profile of the replay: dense (every waypoint free, replanned from the "
+        "measured state), corl2017 or hri2018 (the study robots' planner and update rules; "
+        "hri2018 replays an imported session's logged plans). Default: an imported "
+        "session's study profile (iact-corl2017: corl2017, iact-hri2018: hri2018), else dense.",
     ),
     overwrite: bool = typer.Option(False, help="Replace a previous evaluation at --out."),
     quiet: bool = typer.Option(False, help="No progress bar."),

@@ -41,8 +41,8 @@ def test_import_writes_a_dataset_and_says_where(
     assert [e.session_id for e in ds] == [
         "hri2018-p00-cup-table-A1",
         "hri2018-p00-cup-table-B1",
-        "hri2018-p00-table-A1",
-        "hri2018-p00-table-B1",
+        "hri2018-p00-hri-table-A1",
+        "hri2018-p00-hri-table-B1",
     ]
     again = run_cli(capsys, "import", "iact-hri2018", str(folder), "--out", str(out), "--quiet")
     assert again.code == 2 and "not empty (use --overwrite)" in again.err

@@ -34,14 +34,24 @@ def straight_line(task: Task, n: int | None = None) -> np.ndarray:
 
 
 def test_registry_holds_every_task() -> None:
-    assert TASKS.names() == ["cup", "cup-table", "human", "laptop", "reach", "table", "transport"]
-    assert sorted(OBJECTIVE) == ["cup", "cup-table", "human", "laptop", "table"]
+    assert TASKS.names() == [
+        "cup",
+        "cup-table",
+        "hri-table",
+        "human",
+        "laptop",
+        "reach",
+        "table",
+        "transport",
+    ]
+    assert sorted(OBJECTIVE) == ["cup", "cup-table", "hri-table", "human", "laptop", "table"]
     assert sorted(CORL) == ["cup", "human", "laptop", "table"]
     for name in TASKS.names():
         task = TASKS.get(name)
         assert isinstance(task, Task)
         assert task.name == name
-    with pytest.raises(RegistryError, match="valid: cup, cup-table, human, laptop, reach, table"):
+    valid = "valid: cup, cup-table, hri-table, human, laptop, reach, table"
+    with pytest.raises(RegistryError, match=valid):
         TASKS.get("mug")
     with pytest.raises(RegistryError, match="already registered"):
         TASKS.register("cup", TASKS.get("cup"))
@@ -96,14 +106,30 @@ def test_hri2018_cup_table_constants() -> None:
     )
 
 
-def test_cup_table_start_goal_match_the_hri2018_plans(shared_datasets: Path) -> None:
-    """Every logged task-2 plan of HRI 2018 starts at the cup-table start; the original (t = 0)
-    plans end at its goal."""
+def test_hri2018_table_task_learns_cup_and_table_over_20_s() -> None:
+    task = TASKS.get("hri-table")
+    assert isinstance(task, StudyTask)
+    assert (task.study, task.study_task_id) == ("hri2018", 1)
+    assert task.feature_names == ("efficiency", "cup", "table")
+    assert (task.theta0, task.theta_star) == ((1.0, 0.0, 0.0), (1.0, 0.0, 1.0))
+    assert (task.update_gain, task.theta_max) == ((0.0, 2.0, 2.0), (1.0, 1.0, 1.0))
+    assert (task.duration_s, task.n_waypoints) == (20.0, 41)
+    assert TASKS.get("cup-table").n_waypoints == 41
+    table = TASKS.get("table")
+    assert (task.start_q_rad, task.goal_q_rad) == (table.start_q_rad, table.goal_q_rad)
+
+
+@pytest.mark.parametrize(("name", "digit"), [("cup-table", 2), ("hri-table", 1)])
+def test_hri2018_start_goal_match_the_logged_plans(
+    shared_datasets: Path, name: str, digit: int
+) -> None:
+    """Every logged plan of an HRI 2018 task starts at its start; the original (t = 0) plans
+    end at its goal."""
     import json
 
     folder = shared_datasets / "iact_hri2018" / "replanned"
-    task = TASKS.get("cup-table")
-    files = sorted(folder.glob("replanned*2[AB]?.json"))
+    task = TASKS.get(name)
+    files = sorted(folder.glob(f"replanned*{digit}[AB]?.json"))
     assert len(files) == 48
     tol = np.deg2rad(0.01)
     for path in files:
@@ -177,7 +203,7 @@ def test_features_match_the_study_loops(name: str, kin: ArmKinematics) -> None:
     task = TASKS.get(name)
     assert isinstance(task, StudyTask)
     rng = np.random.default_rng(7)
-    xi = straight_line(task) + rng.normal(0.0, 0.1, size=(31, 7))
+    xi = straight_line(task) + rng.normal(0.0, 0.1, size=(task.n_waypoints, 7))
     np.testing.assert_allclose(task.features(xi, kin), _loop_features(task, xi, kin), rtol=1e-12)
     values, _ = task.features_and_gradients(xi, kin)
     np.testing.assert_allclose(values, task.features(xi, kin), rtol=1e-13)
@@ -204,10 +230,10 @@ def test_gradients_match_finite_differences(
 ) -> None:
     task = TASKS.get(name)
     rng = np.random.default_rng(11)
-    xi = straight_line(task) + rng.normal(0.0, 0.05, size=(31, 7))
+    xi = straight_line(task) + rng.normal(0.0, 0.05, size=(task.n_waypoints, 7))
     values, grads = task.features_and_gradients(xi, kin, smoothing=smoothing)
     assert np.all(values[1:] > 0.1)  # every task feature is active on this trajectory
-    assert grads.shape == (len(task.feature_names), 31, 7)
+    assert grads.shape == (len(task.feature_names), task.n_waypoints, 7)
     numeric = central_differences(task, xi, kin, smoothing=smoothing)
     scale = np.abs(grads).max()
     np.testing.assert_allclose(grads, numeric, rtol=1e-5, atol=1e-5 * scale)

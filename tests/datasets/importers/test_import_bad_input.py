@@ -94,7 +94,7 @@ def test_hri2018_double_logging_is_checked(hri_folder: Path, tmp_path: Path) -> 
     with pytest.raises(StudyLogError, match=r"force01A1.csv:2: torques differ from line 1"):
         import_study("iact-hri2018", study, tmp_path / "out")
     result = import_study("iact-hri2018", study, tmp_path / "out", skip_invalid=True)
-    assert result.session_ids == ["hri2018-p09-table-A1"]
+    assert result.session_ids == ["hri2018-p09-hri-table-A1"]
 
 
 def test_not_a_study_folder_unknown_importer_and_empty_selection(

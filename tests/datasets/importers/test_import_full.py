@@ -48,7 +48,7 @@ def test_every_hri2018_session_imports(hri_folder: Path, hri_full: ImportResult)
     assert len(hri_full.session_ids) == 96 and hri_full.skipped == {}
     assert hri_full.ignored == ["replanned/replanned01A1.csv (not a .json file of replanned/)"]
     tasks = {r["task"] for r in hri_full.rows}
-    assert tasks == {"table", "cup-table"}
+    assert tasks == {"hri-table", "cup-table"}
     learners = {r["learner"] for r in hri_full.rows}
     assert learners == {"map", "map-onefeat"}
 
@@ -101,10 +101,9 @@ def test_recorded_weights_and_theta_metrics(
     assert learned["final_regret"] is not None and learned["theta_l2"] == pytest.approx(0.078102)
     hri = by_id["hri2018-p00-cup-table-A1"]  # weights02A1.csv: last row 18.06, 0.131554, 1.0
     assert hri["theta_final"] == [1.0, 0.131554, 1.0]
-    table = json.loads(by_id["hri2018-p00-table-A1"]["human_params_json"])
-    assert table["study_weights_final"] == [-1.0, 1.0] and by_id["hri2018-p00-table-A1"][
-        "theta_final"
-    ] == [1.0, 1.0]
+    table = json.loads(by_id["hri2018-p00-hri-table-A1"]["human_params_json"])
+    assert table["study_weights_final"] == [-1.0, 1.0]
+    assert by_id["hri2018-p00-hri-table-A1"]["theta_final"] == [1.0, -1.0, 1.0]
     ref = by_id["corl2017-optimal-table"]
     assert ref["theta_final"] is None and ref["final_regret"] is None
     assert ref["effort_l2_Nm"] == 0.0 and ref["interaction_time_s"] == 0.0

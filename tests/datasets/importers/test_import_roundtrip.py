@@ -24,7 +24,7 @@ CASES = [
     ("corl_full", "corl2017-p01-cup-B1", "corl_folder", "11B1", None),
     ("corl_full", "corl2017-p03-laptop-A2", "corl_folder", "33A2", None),
     ("hri_full", "hri2018-p03-cup-table-A1", "hri_folder", "32A1", 3),  # logged twice
-    ("hri_full", "hri2018-p10-table-B2", "hri_folder", "101B2", 10),
+    ("hri_full", "hri2018-p10-hri-table-B2", "hri_folder", "101B2", 10),
 ]
 
 
