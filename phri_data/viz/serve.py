@@ -186,8 +186,9 @@ def serve(
                 except OSError as err:
                     raise ViewerError(f"cannot start {command[0]}: {err}") from err
             _wait_listening(child, endpoint, log, ready_timeout)
-            announce(endpoint.url)
-            announced = True
+            with guard.defer():  # a Ctrl-C right after the URL is shown is a normal stop
+                announce(endpoint.url)
+                announced = True
             status = child.wait()
             raise _failure(status, log, endpoint)
         except Stopped as stop:
