@@ -124,10 +124,16 @@ def run_job(job: EvalJob) -> JobOutcome:
 
 
 def _study_log(job: EvalJob) -> DecodedSession | None:
-    """The imported session's MCAP (the study robot's weights and plans), or None."""
+    """The imported session's MCAP (the study robot's weights and plans) when the replay needs
+    it: to compare the study condition's learner with the study robot, or for a profile that
+    follows the session's log. None otherwise."""
     if not (job.logged and job.mcap_path):
         return None
     from phri_data.datasets.mcapfile.decode import decode_session
+    from phri_data.learners.profiles import PROFILES
+
+    if job.learner != job.condition and not PROFILES.get(job.profile).follows_logs:
+        return None
 
     return decode_session(Path(job.mcap_path))
 
@@ -210,6 +216,7 @@ def _replay_inputs(job: EvalJob, log: DecodedSession | None) -> ReplayInputs:
     from phri_data.errors import DatasetError
     from phri_data.learners.context import build_learner_context
     from phri_data.learners.observations import interaction_samples, logged_samples
+    from phri_data.learners.profiles import PROFILES
     from phri_data.recorders.tables import read_steps_table
     from phri_data.robot.kinematics import ArmKinematics
     from phri_data.robot.world import PHYSICS_DT_S
@@ -224,8 +231,8 @@ def _replay_inputs(job: EvalJob, log: DecodedSession | None) -> ReplayInputs:
     task = TASKS.get(job.task)
     kinematics = ArmKinematics()
     scoring = build_learner_context(task, kinematics, job.profile)
-    context = scoring
-    if log is not None:
+    context = scoring  # one context (one plan cache) unless the profile follows the log
+    if log is not None and PROFILES.get(job.profile).follows_logs:
         context = build_learner_context(task, kinematics, job.profile, session_log(log, steps))
     theta_star = np.asarray(
         task.theta_star if job.theta_star is None else job.theta_star, dtype=np.float64

@@ -59,8 +59,9 @@ def replay_learner(
     whose planner the scores plan with (None: `context`; a context that replays logged plans
     gives the profile's own planner here).
     """
+    shared = scoring is None or scoring is context  # one plan cache for both
     context = memoized_full_plans(context)
-    scoring = context if scoring is None else memoized_full_plans(scoring)
+    scoring = context if shared or scoring is None else memoized_full_plans(scoring)
     learner.reset(context, rng)
     t_s = [0.0]
     history: list[Array | None] = [_copy(learner.theta_)]

@@ -225,32 +225,27 @@ HUMAN: Final = _study_task("human", 0, "human", "pick_shelf", "place_higher", 10
 CUP: Final = _study_task("cup", 1, "cup", "pick_shelf", "place_lower", 1.0, 2.0)
 TABLE: Final = _study_task("table", 2, "table", "pick_basic", "place_lower", 1.0, 2.0)
 LAPTOP: Final = _study_task("laptop", 3, "laptop", "pick_basic", "place_higher", 10.0, 100.0)
-HRI_TABLE: Final = StudyTask(
-    name="hri-table",
-    study_task_id=1,
-    feature_names=("efficiency", "cup", "table"),
-    theta0=(1.0, 0.0, 0.0),
-    theta_star=(1.0, 0.0, 1.0),
-    update_gain=(0.0, 2.0, 2.0),
-    theta_min=(1.0, 0.0, 0.0),
-    theta_max=(1.0, 1.0, 1.0),
-    start_q_rad=study_config_rad("pick_basic"),
-    goal_q_rad=study_config_rad("place_lower"),
-    duration_s=HRI_DURATION_S,
-    study="hri2018",
-)
-CUP_TABLE: Final = StudyTask(
-    name="cup-table",
-    study_task_id=2,
-    feature_names=("efficiency", "cup", "table"),
-    theta0=(1.0, 0.0, 0.0),
-    theta_star=(1.0, 1.0, 1.0),
-    update_gain=(0.0, 2.0, 2.0),
-    theta_min=(1.0, 0.0, 0.0),
-    theta_max=(1.0, 1.0, 1.0),
-    start_q_rad=study_config_rad("pick_basic_EEtilt"),
-    goal_q_rad=study_config_rad("place_pose"),
-    duration_s=HRI_DURATION_S,
-    study="hri2018",
-)
+
+
+def _hri_task(
+    name: str, task_id: int, start: str, goal: str, theta_star: tuple[float, float, float]
+) -> StudyTask:
+    return StudyTask(
+        name=name,
+        study_task_id=task_id,
+        feature_names=("efficiency", "cup", "table"),
+        theta0=(1.0, 0.0, 0.0),
+        theta_star=theta_star,
+        update_gain=(0.0, 2.0, 2.0),
+        theta_min=(1.0, 0.0, 0.0),
+        theta_max=(1.0, 1.0, 1.0),
+        start_q_rad=study_config_rad(start),
+        goal_q_rad=study_config_rad(goal),
+        duration_s=HRI_DURATION_S,
+        study="hri2018",
+    )
+
+
+HRI_TABLE: Final = _hri_task("hri-table", 1, "pick_basic", "place_lower", (1.0, 0.0, 1.0))
+CUP_TABLE: Final = _hri_task("cup-table", 2, "pick_basic_EEtilt", "place_pose", (1.0, 1.0, 1.0))
 STUDY_TASKS: Final = (HUMAN, CUP, TABLE, LAPTOP, HRI_TABLE, CUP_TABLE)

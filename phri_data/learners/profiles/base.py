@@ -39,6 +39,8 @@ class LearnerProfile(Protocol):
 
     name: str
     summary: str
+    follows_logs: bool
+    """Whether `build` uses a session log (otherwise it ignores one)."""
 
     def build(
         self, task: Task, kinematics: ArmKinematics, log: SessionLog | None = None

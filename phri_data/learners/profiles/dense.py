@@ -42,6 +42,7 @@ class DenseProfile:
     A session log is ignored."""
 
     name = "dense"
+    follows_logs = False
     summary = "every waypoint of the task grid free, replanned from the measured (t, q)"
 
     def build(

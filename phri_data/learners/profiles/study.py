@@ -202,6 +202,7 @@ class Corl2017Profile:
     ignored (the CoRL logs hold only the first and the last plan)."""
 
     name = "corl2017"
+    follows_logs = False
     summary = (
         "CoRL 2017 study robot: 4-waypoint plan from the fixed start, upsampled every 0.5 s; "
         "window int(t/0.5)+1; no update past the plan's end; clip [0, max]"
@@ -225,6 +226,7 @@ class Hri2018Profile:
     """The HRI 2018 robot's planner and update rules (module docstring); replays a session log."""
 
     name = "hri2018"
+    follows_logs = True
     summary = (
         "HRI 2018 study robot: as corl2017 with window int((t+0.1)/0.5)+1, clip [-max, max], "
         "the study's feature ranges; replays the logged plans"
