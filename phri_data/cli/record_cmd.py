@@ -20,6 +20,8 @@ Example:
   phri record --task cup --learner map --human rational --sessions 10 --seed 0 --out runs/cup-map
 
   phri record --task transport --learner gp-q --combine action-biasing --sessions 5 --out runs/tr
+
+  phri record --task cup --learner map --profile corl2017 --sessions 10 --out runs/cup-study
 """
 
 
@@ -90,6 +92,12 @@ def record(
         help="gp-q / hierarchical: reward-shaping, q-augmentation, action-biasing or "
         "control-sharing (Knox & Stone).",
     ),
+    profile: str = typer.Option(
+        "dense",
+        help="Learner profile of the deforming learners (phri list profiles): dense (every "
+        "waypoint free, replanned from the measured state) or a study robot's planner and "
+        "update rules, corl2017 or hri2018.",
+    ),
     same_participant: bool = typer.Option(
         False, help="Do not vary the human's parameters between sessions."
     ),
@@ -114,6 +122,7 @@ def record(
         vary_participants=not same_participant,
         human_overrides=parse_human_params(human_param),
         learner_params=params,
+        profile=profile,
     )
     make_executor(executor, jobs)  # a bad --executor / --jobs fails before the progress bar
     with progress_bar(f"recording {task}/{learner}", enabled=not quiet) as callback:

@@ -33,8 +33,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from phri_data.datasets.manifest import MANIFEST_NAME, Manifest, read_manifest
-from phri_data.errors import DatasetError, PhriDataError
-from phri_data.recorders.config import SessionConfig
+from phri_data.errors import ConfigError, DatasetError, PhriDataError
+from phri_data.recorders.config import SessionConfig, session_config_from_dict
 from phri_data.recorders.dataset_tables import SESSIONS_TABLE
 from phri_data.recorders.tables import (
     STEPS_SCHEMA,
@@ -201,10 +201,13 @@ def parse_session_config(text: Any, where: str, session_id: str) -> SessionConfi
         isinstance(v, int | float) and math.isfinite(v) for v in overrides.values()
     ):
         raise DatasetError(f"{prefix}: human_overrides = {overrides!r} is not a map of numbers")
-    obj["human_overrides"] = tuple(sorted((str(k), float(v)) for k, v in overrides.items()))
+    obj["human_overrides"] = {str(k): float(v) for k, v in overrides.items()}
+    params = obj.get("learner_params", {})
+    if not isinstance(params, dict) or not all(isinstance(v, str) for v in params.values()):
+        raise DatasetError(f"{prefix}: learner_params = {params!r} is not a map of texts")
     try:
-        config = SessionConfig(**obj)
-    except TypeError as err:
+        config = session_config_from_dict(obj)
+    except ConfigError as err:
         raise DatasetError(f"{prefix}: {err}") from err
     if config.session_id != session_id:
         raise DatasetError(f"{prefix}: session_id = {config.session_id!r} does not match")
@@ -212,13 +215,16 @@ def parse_session_config(text: Any, where: str, session_id: str) -> SessionConfi
 
 
 def check_config(config: SessionConfig, where: str) -> None:
-    """Raise DatasetError if the registries cannot build `config` (unknown task or human,
-    bad human parameter), so that a session that cannot be re-simulated is found up front."""
+    """Raise DatasetError if the registries cannot build `config` (unknown task, human or
+    profile, bad human parameter), so that a session that cannot be re-simulated is found up
+    front."""
     from phri_data.humans import HUMANS
+    from phri_data.learners.profiles import PROFILES
     from phri_data.tasks import TASKS
 
     try:
         TASKS.get(config.task)
+        PROFILES.get(config.profile)
         HUMANS.get(config.human)(**dict(config.human_overrides))
     except PhriDataError as err:
         raise DatasetError(f"{where}: session {config.session_id!r}: {err}") from err

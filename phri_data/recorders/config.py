@@ -41,6 +41,9 @@ class SessionConfig:
     vary_participants: bool = True
     human_overrides: tuple[tuple[str, float], ...] = ()
     learner_params: tuple[tuple[str, str], ...] = ()
+    profile: str = "dense"
+    """Learner profile of the session's context (`phri_data.learners.profiles`); configs
+    written before format 1.2.0 have none and were recorded under ``dense``."""
     block_s: float = BLOCK_S
     hand_rate_hz: float = 100.0
     tf_rate_hz: float = 100.0
@@ -68,6 +71,7 @@ class RecordConfig:
     vary_participants: bool = True
     human_overrides: dict[str, float] = field(default_factory=dict)
     learner_params: dict[str, str] = field(default_factory=dict)
+    profile: str = "dense"
 
     def __post_init__(self) -> None:
         check_count("sessions", self.sessions, 1, MAX_SESSIONS)
@@ -77,6 +81,11 @@ class RecordConfig:
         for key, value in self.human_overrides.items():
             if not math.isfinite(value):
                 raise ConfigError(f"--human-param {key}={value}: value must be finite")
+        from phri_data.learners.profiles import PROFILES
+
+        if self.profile not in PROFILES.names():
+            valid = ", ".join(PROFILES.names())
+            raise ConfigError(f"--profile {self.profile!r}: choose one of {valid}")
 
     def session_configs(self) -> list[SessionConfig]:
         """One SessionConfig per session, in recording order."""
@@ -93,6 +102,7 @@ class RecordConfig:
                 vary_participants=self.vary_participants,
                 human_overrides=overrides,
                 learner_params=tuple(sorted(self.learner_params.items())),
+                profile=self.profile,
             )
             for i in range(self.sessions)
         ]

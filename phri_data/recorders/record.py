@@ -107,12 +107,13 @@ def record_session_task(task: tuple[SessionConfig, Path, Faults]) -> SessionOutc
 
 
 def _validate_names(sessions: Sequence[SessionConfig]) -> None:
-    """Fail before writing anything on an unknown task/learner/human or bad human parameter."""
+    """Fail before writing anything on an unknown task/learner/human/profile or bad human
+    parameter."""
     from phri_data.recorders.setup import build_session
 
-    seen: set[tuple[str, str, str, tuple[tuple[str, float], ...]]] = set()
+    seen: set[tuple[str, str, str, tuple[tuple[str, float], ...], str]] = set()
     for cfg in sessions:
-        key = (cfg.task, cfg.learner, cfg.human, cfg.human_overrides)
+        key = (cfg.task, cfg.learner, cfg.human, cfg.human_overrides, cfg.profile)
         if key not in seen:
             seen.add(key)
             build_session(cfg)

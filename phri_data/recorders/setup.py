@@ -154,7 +154,7 @@ def build_session(config: SessionConfig) -> SessionSetup:
         params = sample_participant(human.params, human_rng)
         human = HUMANS.get(config.human)(**params.to_dict())
     kinematics = ArmKinematics()
-    context = build_learner_context(task, kinematics)
+    context = build_learner_context(task, kinematics, config.profile)
     optimal = context.plan(np.asarray(task.theta_star, dtype=np.float64), None, 0.0)
     human.reset(human_preferred_path(task, kinematics, optimal), human_rng)
     learner.reset(context, learner_rng)

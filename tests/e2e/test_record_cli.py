@@ -175,6 +175,7 @@ def test_same_seed_is_byte_identical_for_jobs_1_and_2(dataset: Path, tmp_path: P
         (["--task", "cup", "--learner", "map", "--learner-param", "mu=-1"], "mu"),
         (["--task", "transport", "--learner", "gp-q", "--combine", "nope"], "combine"),
         (["--task", "transport", "--learner", "map"], "does not apply"),
+        (["--task", "cup", "--profile", "nope"], "--profile 'nope': choose one of corl2017"),
     ],
 )
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(
