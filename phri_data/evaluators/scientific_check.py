@@ -84,14 +84,28 @@ class MetricCheck:
 
 
 @dataclass(frozen=True)
+class LearnedWeight:
+    """What ``map`` learned in closed loop on one task: the task weight θ*_task the simulated
+    participants want and the mean over them of the final estimate θ̂_task (the task's second
+    weight; the first, efficiency, is fixed)."""
+
+    task: str
+    theta_star: float
+    mean_final: float
+    n: int
+
+
+@dataclass(frozen=True)
 class ScientificCheck:
-    """All task × metric checks of one run, and where its files are."""
+    """All task × metric checks of one run, the weights ``map`` learned, and where its files
+    are. The learned weights are reported, not checked."""
 
     checks: tuple[MetricCheck, ...]
     dataset_dir: Path
     evaluation_dir: Path
     participants: int = PARTICIPANTS
     seed: int = SEED
+    learned: tuple[LearnedWeight, ...] = ()
 
     @property
     def passed(self) -> bool:
@@ -136,6 +150,20 @@ class ScientificCheck:
         if weakest is not None:
             bound = "none" if weakest.gm_ci is None else f"{weakest.gm_ci[0]:.3g}"
             lines += ["", f"weakest: {weakest.task} {weakest.metric}, CI lower bound {bound}"]
+        if self.learned:
+            lines += [
+                "",
+                "Weights map learned (mean final task weight over the participants; reported, "
+                "not checked):",
+                "",
+                "| task | θ* | learned | learned / θ* |",
+                "|---|---|---|---|",
+            ]
+            lines += [
+                f"| {w.task} | {w.theta_star:g} | {w.mean_final:.3g} | "
+                f"{w.mean_final / w.theta_star:.2f} |"
+                for w in self.learned
+            ]
         lines += ["", f"verdict: {'PASS' if self.passed else 'FAIL'}"]
         return "\n".join(lines) + "\n"
 
@@ -175,9 +203,33 @@ def run_scientific_check(
         evaluation_dir=eval_dir,
         participants=participants,
         seed=seed,
+        learned=learned_weights(eval_dir, result.metrics, tasks),
     )
     atomic_write_bytes(root / "scientific_check.md", check.text().encode("utf-8"))
     return check
+
+
+def learned_weights(
+    eval_dir: Path, metric_rows: Sequence[Mapping[str, Any]], tasks: Sequence[str]
+) -> tuple[LearnedWeight, ...]:
+    """Per task: θ*_task and the mean final θ̂_task of ``map`` (from ``thetas.parquet``)."""
+    import pyarrow.parquet as pq
+
+    from phri_data.evaluators.outputs import THETAS_FILE
+    from phri_data.tasks import TASKS
+
+    task_of = {str(r["session_id"]): str(r["task"]) for r in metric_rows}
+    final: dict[str, tuple[float, float]] = {}
+    for r in pq.read_table(eval_dir / THETAS_FILE).to_pylist():
+        if r["learner"] == "map" and r["t_s"] >= final.get(r["session_id"], (-1.0, 0.0))[0]:
+            final[r["session_id"]] = (r["t_s"], float(r["theta"][1]))
+    out = []
+    for task in tasks:
+        values = [v for sid, (_, v) in final.items() if task_of.get(sid) == task]
+        if values:
+            star = float(TASKS.get(task).theta_star[1])
+            out.append(LearnedWeight(task, star, float(np.mean(values)), len(values)))
+    return tuple(out)
 
 
 def check_metric(metric_rows: Sequence[Mapping[str, Any]], task: str, metric: str) -> MetricCheck:

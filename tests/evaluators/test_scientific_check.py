@@ -34,6 +34,10 @@ def test_map_beats_none_on_effort_interaction_time_and_regret(tmp_path: Path) ->
     for c in check.checks:
         assert c.gm_ci is not None and c.gm_ci[0] <= c.gm_ratio <= c.gm_ci[1]
         assert c.ratio_ci is not None and c.ratio_ci[0] <= c.ratio <= c.ratio_ci[1]
+    learned = [(w.task, w.theta_star, w.n) for w in check.learned]
+    assert learned == [("cup", 1.0, 10), ("table", 1.0, 10), ("laptop", 10.0, 10)]
+    assert all(0.0 <= w.mean_final <= w.theta_star for w in check.learned)
+    assert "| cup | 1 | " in check.text()
     report = (check.evaluation_dir / "report.md").read_text()
     assert "Comparison with Bajcsy et al., CoRL 2017" in report
     assert (tmp_path / "scientific_check.md").read_text() == check.text()
