@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -32,6 +32,12 @@ class SessionLog:
     plans: tuple[LoggedPlan, ...]
     angle_t_s: Array
     interaction_t_s: Array
+    plan_t_s: Array = field(init=False, repr=False)
+    """(P,) s the times of `plans`."""
+
+    def __post_init__(self) -> None:
+        times = np.array([p.t_s for p in self.plans], dtype=np.float64)
+        object.__setattr__(self, "plan_t_s", times)
 
 
 class LearnerProfile(Protocol):

@@ -49,8 +49,10 @@ index of the sample's own time. With an HRI log, `logged_index` uses the last lo
 reading and the index 0 when that reading came before the last replan's reset. When in an
 update the reset fell is not logged: the robot first computed ΔΦ (``learnWeights``) and then
 replanned, and `REPLAN_RESET_FRACTION` = 0.55 of the time from torque sample to logged replan
-is fitted to the logs. From the study's own state, the rule then reproduces 91 % of the 2 281
-HRI 2018 updates to 1e-4, and the index 1 almost all of the rest (`docs/learners.md`).
+is fitted to the logs. From the study's own state, the rule then reproduces 89.6 % of the 2 279
+updates of the imported HRI 2018 sessions to 1e-4 (91.3 % of 2 281 straight from the raw files,
+whose times are not rounded to the millisecond), and the index 1 almost all of the rest
+(`docs/learners.md`).
 """
 
 from __future__ import annotations
@@ -78,8 +80,8 @@ line 465 of icra2017)."""
 REPLAN_RESET_FRACTION: Final = 0.55
 """Where in an update's compute time (from its torque sample to its logged replan) the HRI 2018
 robot reset ``curr_waypt_idx``: **fitted to the HRI 2018 logs, not a study setting** (module
-docstring). Of the 2 281 logged updates, fractions 0 / 0.3 / 0.5 / 0.55 / 0.6 / 0.7 reproduce
-87.4 / 88.9 / 90.6 / 91.3 / 91.3 / 88.9 % to 1e-4 from the study's own state."""
+docstring). Of the 2 281 updates in the raw logs, fractions 0 / 0.3 / 0.5 / 0.55 / 0.6 / 0.7
+reproduce 87.4 / 88.9 / 90.6 / 91.3 / 91.3 / 88.9 % to 1e-4 from the study's own state."""
 HRI_FEATURE_RANGES: Final = {"cup": 1.87608702, "table": 0.6918574}
 """Feature ranges of the HRI 2018 one-feature update (trajopt_planner.py lines 35-36 of
 icra2017), in the study's feature units (per upsampled plan)."""
@@ -133,7 +135,7 @@ def logged_index(
     (logged at t_p), made for the interaction sample before it (at t_u); its reset is taken at
     t_u + `REPLAN_RESET_FRACTION` × (t_p − t_u) (module docstring)."""
     rule = StudyIndexRule(lead_s)
-    plan_t = np.array([p.t_s for p in log.plans], dtype=np.float64)
+    plan_t = log.plan_t_s
     # A sample handled right after a replan may share its logged millisecond: "right".
     k = int(np.searchsorted(plan_t, t_s, side="right")) - 1
     since = -np.inf
