@@ -2,18 +2,19 @@
 
 Simulated sessions (1 kHz). One definition for the online session loop and for offline replay,
 so that a learner replayed on a recorded session sees exactly what it saw online. An
-interaction sample covers ``block_steps`` physics samples (100 = 100 ms): τ̄_H is their mean
-sensed human torque, and the sample counts as interaction when any |τ̄_H,j| exceeds the study
-threshold (`INTERACTION_THRESHOLD_NM`); the joint state is the one at the end of the block
-(`interaction_sample`, `interaction_samples`).
+interaction sample covers ``block_steps`` physics samples (100 = 100 ms): its torque is the
+block mean τ̄_H of the sensed human torque, *cleaned* as the study robot cleaned it: every
+component with |τ̄_H,j| at or below the joint's threshold (`INTERACTION_THRESHOLD_NM`) is set to
+0. The sample counts as interaction when any component survives. The learner sees, and effort
+sums, the cleaned torque, as in the studies (`clean_torque`). The joint state is the one at the
+end of the block (`interaction_sample`, `interaction_samples`).
 
 Imported study logs (~10 Hz, `phri_data.datasets.importers`). Their steps rows *are* the logged
 samples: tracked joint angles and the study's interaction samples, whose torques the study
 already thresholded (it logged only samples in which it detected an interaction, with the
 torques below its threshold zeroed). `logged_samples` makes one Observation per row, at the
 row's own time, interacting exactly when the row's human torque is nonzero — the study's own
-decision, not re-thresholded here (its wrist threshold, 1 N·m on joints 4–7, is lower than
-`INTERACTION_THRESHOLD_NM` on joints 4–6).
+decision, not re-thresholded here (HRI 2018 used 2.5 N·m on joint 4, not 2).
 """
 
 from __future__ import annotations
@@ -29,6 +30,15 @@ from phri_data.schema.records import StepBlock
 Array = NDArray[np.float64]
 
 
+def clean_torque(tau_human_Nm: Array) -> Array:
+    """The study robot's cleaning of a sensed torque (..., 7) N·m: components with |τ_j| at or
+    below `INTERACTION_THRESHOLD_NM` become 0 (``pid_trajopt.py``: "zero out torques below
+    threshold for cleanliness")."""
+    tau = np.asarray(tau_human_Nm, dtype=np.float64)
+    out: Array = np.where(np.abs(tau) > INTERACTION_THRESHOLD_NM, tau, 0.0)
+    return out
+
+
 def interaction_sample(
     t_end_s: float,
     q_end_rad: Array,
@@ -38,13 +48,13 @@ def interaction_sample(
     wrench_ee_N: Array,
 ) -> Observation:
     """One block's Observation: τ_H (N, 7) and wrench (N, 6) over it, the state at its end."""
-    tau_mean = np.asarray(tau_human_Nm, dtype=np.float64).mean(axis=0)
+    tau = clean_torque(np.asarray(tau_human_Nm, dtype=np.float64).mean(axis=0))
     return Observation(
         t_s=float(t_end_s),
         q_rad=np.asarray(q_end_rad, dtype=np.float64),
         qd_rad_s=np.asarray(qd_end_rad_s, dtype=np.float64),
-        tau_human_Nm=tau_mean,
-        interacting=bool(np.any(np.abs(tau_mean) > INTERACTION_THRESHOLD_NM)),
+        tau_human_Nm=tau,
+        interacting=bool(np.any(tau != 0.0)),
         ee_pos_world_m=np.asarray(ee_pos_end_world_m, dtype=np.float64),
         wrench_ee_N=np.asarray(wrench_ee_N, dtype=np.float64).mean(axis=0),
     )

@@ -8,9 +8,10 @@ and the human wrench at t_k. The human reacts to the EE state at t_k − reactio
 so always already simulated). The sensed human torque is τ_H = J(q_k)ᵀ F_H,k + N(0, σ²).
 
 Interaction samples. Like the studies' 10 Hz torque log, each block gives one interaction sample:
-the block mean of τ_H; it counts as interaction when any |τ̄_j| exceeds the study threshold
-(8 N·m, 2 / 1 N·m on the wrist). The learner observes every interaction sample and may
-deform, update θ̂ and replan; the controller switches to a new plan at the next block.
+the block mean of τ_H with every component at or below the study threshold zeroed; it counts as
+interaction when any survives (`phri_data.learners.observations.interaction_sample`). The
+learner observes every interaction sample and may deform, update θ̂ and replan; the controller
+switches to a new plan at the next block.
 
 Nothing reads the wall clock: the same SessionConfig gives byte-identical outputs.
 """

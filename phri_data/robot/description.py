@@ -36,8 +36,12 @@ FIXED_CHILD_LINKS: Final = (
 STUDY_JOINT_OFFSET_RAD: Final = np.array([0.0, 0.0, np.pi, 0.0, 0.0, 0.0, 0.0])
 """Add to study-logged joint angles (rad) to get URDF angles; see the datasets README."""
 
-INTERACTION_THRESHOLD_NM: Final = np.array([8.0, 8.0, 8.0, 8.0, 2.0, 2.0, 1.0])
-"""Per-joint |tau_H| above which a sample counts as interaction (study values, N·m)."""
+INTERACTION_THRESHOLD_NM: Final = np.array([8.0, 8.0, 8.0, 2.0, 1.0, 1.0, 1.0])
+"""Per-joint |τ_H| (N·m) above which a torque component counts as interaction; components at or
+below it are zeroed ("cleaned"). The CoRL 2017 robot's values once at the start
+(`abajcsy/iact_control` branch ``master``, ``src/pid_trajopt.py``, ``joint_torques_callback``:
+8 N·m, 2 N·m on joint 4, 1 N·m on joints 5–7). The HRI 2018 robot (branch ``icra2017``) used
+2.5 N·m on joint 4; its logs are already cleaned, so replay never re-thresholds them."""
 
 
 def urdf_path() -> Path:
