@@ -9,10 +9,13 @@ human model, seed and index (``cup-map-rational-s0-0003``), so datasets recorded
 seeds never collide.
 
 ``split --by task|learner|participant`` writes one dataset per value into ``OUTDIR/<value>/``.
-A *participant* is a distinct simulated person: the ``participant`` column where a sessions
-table has one (imports), else ``<human model>-<first 8 hex digits of sha256(human_params_json)>``
-(sessions recorded with the same seed and index meet the same participant whatever the learner,
-so a paired none/map design stays together).
+A *participant* is the ``participant`` column (format 1.3.0: the study participant of an import,
+the sampled person of a simulation; sessions recorded with the same seed and index meet the same
+participant whatever the learner, so a paired none/map design stays together). Sessions tables
+of older formats lack it: a simulated session's participant then follows from its config
+(`simulated_participant`), any other's is ``<human>-<8 hex digits of sha256(human_params_json)>``.
+Sessions without a participant (the reference demonstrations of an import) group under their
+``human`` (``reference``).
 
 Both write through `subset.write_subset` (every byte copied is checked against its manifest
 checksum; the output appears only when complete; the inputs are only read) and recompute the
@@ -36,10 +39,12 @@ from typing import Any, Final
 
 from phri_data.datasets.atomic import fsync_dir, temporary_path
 from phri_data.datasets.integrity.checks import CheckedDataset, mcap_rel, open_checked, steps_rel
+from phri_data.datasets.reader import parse_session_config
 from phri_data.datasets.subset import Part, ProgressCallback, check_output_dir, write_subset
 from phri_data.errors import ConfigError, DatasetError
 from phri_data.faults import Faults, Stage
 from phri_data.provenance import combine, version_difference
+from phri_data.recorders.config import simulated_participant
 
 SPLIT_KEYS: Final = ("task", "learner", "participant")
 _SAFE: Final = re.compile(r"[^A-Za-z0-9_.-]")
@@ -180,8 +185,13 @@ def split_dataset(
 def split_key(row: dict[str, Any], by: str) -> str:
     """The value of a sessions row that ``split --by`` groups on (module docstring)."""
     if by == "participant":
-        if row.get("participant"):
-            return str(row["participant"])
+        if "participant" in row:  # format 1.3.0; null for a reference demonstration
+            return str(row["participant"] or row.get("human") or "unknown")
+        if row.get("config_json"):
+            config = parse_session_config(
+                row["config_json"], "sessions.parquet", str(row.get("session_id"))
+            )
+            return simulated_participant(config)
         params = str(row.get("human_params_json") or "")
         digest = hashlib.sha256(params.encode()).hexdigest()[:8]
         return f"{row.get('human') or 'unknown'}-{digest}"

@@ -9,6 +9,8 @@ participants with the same noise: the comparison is paired.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -117,6 +119,22 @@ def session_config_from_dict(data: dict[str, Any]) -> SessionConfig:
         return SessionConfig(**values)
     except TypeError as err:
         raise ConfigError(f"session config has unexpected fields: {err}") from err
+
+
+def simulated_participant(config: SessionConfig) -> str:
+    """The simulated person a session meets (sessions.parquet ``participant``).
+
+    ``<human>-s<seed>-p<index>`` when participants vary: the sessions of one seed and index meet
+    the same person whatever the learner (a paired design); ``<human>`` when they do not. With
+    human overrides, ``-<8 hex digits of their sha256>`` follows the human's name (other
+    parameters make another person)."""
+    name = config.human
+    if config.human_overrides:
+        text = json.dumps(dict(config.human_overrides), sort_keys=True)
+        name += "-" + hashlib.sha256(text.encode()).hexdigest()[:8]
+    if not config.vary_participants:
+        return name
+    return f"{name}-s{config.seed}-p{config.index:04d}"
 
 
 def session_id(task: str, learner: str, human: str, seed: int, index: int) -> str:

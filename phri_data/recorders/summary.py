@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 from phri_data.evaluators import metrics
 from phri_data.learners.base import Learner, Observation
 from phri_data.planning.trajectory import Trajectory
+from phri_data.recorders.config import simulated_participant
 from phri_data.robot.world import PHYSICS_DT_S
 from phri_data.schema.records import (
     CorrectionRecord,
@@ -196,6 +197,10 @@ def session_summary(
         "task": cfg.task,
         "learner": cfg.learner,
         "human": cfg.human,
+        "participant": simulated_participant(cfg),
+        "study": None,
+        "condition": cfg.learner,
+        "attempt": None,
         "human_params_json": json.dumps(setup.human.params_dict(), sort_keys=True),
         "config_json": json.dumps(cfg.to_dict(), sort_keys=True),
         "feature_names": list(task.feature_names),

@@ -6,6 +6,14 @@ Human-model parameters are one JSON column (``human_params_json``) because model
 DuckDB reads it with ``json_extract``. ``config_json`` is the resolved `SessionConfig` (the
 MCAP's config attachment): with it, a session can be re-simulated exactly (closed-loop
 evaluation swaps only the learner).
+
+Participants (*added in 1.3.0*): ``participant`` names the person, so the sessions of one
+person group together whatever the learner. Imports: ``<study>-p<PP>`` from the study's file
+names (``corl2017-p03``), ``study`` (``corl2017``, ``hri2018``), ``condition`` (the study's
+method letter, ``A``/``B``; ``optimal`` for a reference demonstration) and ``attempt`` (1, 2).
+Simulation: the sampled participant (`phri_data.recorders.config.simulated_participant`),
+``study`` null, ``condition`` the learner, ``attempt`` null. Datasets of format 1.2.0 and
+older lack these four columns; readers treat them as null.
 """
 
 from __future__ import annotations
@@ -24,6 +32,10 @@ SESSIONS_SCHEMA: Final = pa.schema(
         ("task", pa.string()),
         ("learner", pa.string()),
         ("human", pa.string()),
+        ("participant", pa.string()),
+        ("study", pa.string()),
+        ("condition", pa.string()),
+        ("attempt", pa.int64()),
         ("human_params_json", pa.string()),
         ("config_json", pa.string()),
         ("feature_names", pa.list_(pa.string())),

@@ -105,6 +105,9 @@ class StudyImporter(Protocol):
     """Registry name and the ``source`` of its sessions, e.g. ``"iact-corl2017"``."""
     study: str
     """Short study label, e.g. ``"CoRL 2017"``."""
+    prefix: str
+    """The study's id in session and participant ids and the ``study`` column, e.g.
+    ``"corl2017"``."""
     citation: str
     """The paper the logs belong to."""
 

@@ -99,16 +99,20 @@ PLAN_ROWS: Final = tuple(f"j{i}" for i in range(7))
 WEIGHT_ROWS: Final = ("time", "weights")
 PLAN_DURATION_S: Final = 15.0
 
+PREFIX: Final = "corl2017"
+"""The study's id in session ids, participant ids and the ``study`` column."""
+
 
 def session_id(key: SessionKey) -> str:
     """``corl2017-p<PP>-<task>-<M><k>``, e.g. ``corl2017-p03-laptop-B2``."""
-    return study_session_id("corl2017", key, TASK_NAMES)
+    return study_session_id(PREFIX, key, TASK_NAMES)
 
 
 class IactCorl2017:
     """Importer of the CoRL 2017 logs (see the module docstring)."""
 
     name = NAME
+    prefix = PREFIX
     study = "CoRL 2017"
     citation = (
         "Bajcsy, Losey, O'Malley, Dragan. Learning Robot Objectives from Physical Human "

@@ -82,16 +82,20 @@ WEIGHT_NAMES: Final = ("cup", "table")
 DOUBLE_LOGGED_PARTICIPANTS: Final = range(0, 8)
 PLAN_DURATION_S: Final = 20.0
 
+PREFIX: Final = "hri2018"
+"""The study's id in session ids, participant ids and the ``study`` column."""
+
 
 def session_id(key: SessionKey) -> str:
     """``hri2018-p<PP>-<task>-<M><k>``, e.g. ``hri2018-p10-hri-table-B2``."""
-    return study_session_id("hri2018", key, TASK_NAMES)
+    return study_session_id(PREFIX, key, TASK_NAMES)
 
 
 class IactHri2018:
     """Importer of the HRI 2018 logs (see the module docstring)."""
 
     name = NAME
+    prefix = PREFIX
     study = "HRI 2018"
     citation = (
         "Bajcsy, Losey, O'Malley, Dragan. Learning from Physical Human Corrections, One "
