@@ -62,6 +62,10 @@ class HumanParams:
     Fatigue (applied after each correction onset)
       fatigue_rate: 0.03 — gain ← max(fatigue_floor, gain · (1 - fatigue_rate));
       fatigue_floor: 0.3; threshold_growth: 0.03 — thresholds ← thresholds · (1 + growth).
+    Population
+      participant_spread: 1 — how much the participants drawn from these parameters differ
+      (`sample_participant`: × the width of every PARTICIPANT_* range; 0 = all alike). It acts
+      only when participants are drawn; a drawn participant keeps the value it was drawn with.
     """
 
     reaction_delay_s: float = 0.2
@@ -94,6 +98,7 @@ class HumanParams:
     fatigue_rate: float = 0.03
     fatigue_floor: float = 0.3
     threshold_growth: float = 0.03
+    participant_spread: float = 1.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -165,6 +170,7 @@ _RANGES: Final[tuple[tuple[str, float, float, bool, bool], ...]] = (
     ("fatigue_rate", 0.0, 1.0, False, True),
     ("fatigue_floor", 0.0, 1.0, True, False),
     ("threshold_growth", 0.0, 1.0, False, False),
+    ("participant_spread", 0.0, 2.0, False, False),
 )
 
 
@@ -199,11 +205,16 @@ def sample_participant(base: HumanParams, rng: np.random.Generator) -> HumanPara
 
     One stiffness factor scales all four gains together (the damping ratio is kept); one force
     factor scales both bounds; one threshold factor both thresholds; one noise factor both noise
-    levels. Results are clipped into the valid ranges, so any valid `base` gives valid params.
+    levels. ``base.participant_spread`` = w scales every range about its neutral value (1 for a
+    factor, 0 for a shift): a draw u becomes neutral + w (u − neutral), so w = 1 gives the ranges
+    above and w = 0 gives `base` itself; the random draws are the same whatever w. Results are
+    clipped into the valid ranges, so any valid `base` gives valid params.
     """
+    spread = base.participant_spread
 
-    def u(lo_hi: tuple[float, float]) -> float:
-        return float(rng.uniform(lo_hi[0], lo_hi[1]))
+    def u(lo_hi: tuple[float, float], neutral: float = 1.0) -> float:
+        x = float(rng.uniform(lo_hi[0], lo_hi[1]))
+        return x if spread == 1.0 else neutral + spread * (x - neutral)
 
     k, f, th, nz = (
         u(PARTICIPANT_STIFFNESS_SCALE),
@@ -212,9 +223,9 @@ def sample_participant(base: HumanParams, rng: np.random.Generator) -> HumanPara
         u(PARTICIPANT_NOISE_SCALE),
     )
     delay = min(
-        max(base.reaction_delay_s + u(PARTICIPANT_DELAY_SHIFT_S), MIN_REACTION_DELAY_S), 1.0
+        max(base.reaction_delay_s + u(PARTICIPANT_DELAY_SHIFT_S, 0.0), MIN_REACTION_DELAY_S), 1.0
     )
-    beta = min(base.beta * 2.0 ** u(PARTICIPANT_BETA_LOG2_SHIFT), 1e6)
+    beta = min(base.beta * 2.0 ** u(PARTICIPANT_BETA_LOG2_SHIFT, 0.0), 1e6)
     fat = u(PARTICIPANT_FATIGUE_SCALE)
     return base.replace(
         stiffness_N_m=min(base.stiffness_N_m * k, 1e4),

@@ -350,3 +350,19 @@ def test_last_events_and_contact_mask() -> None:
         np.testing.assert_array_equal(h.last_in_contact_, in_contact(w))
         kinds += [k for k, _ in h.last_events_]
     assert kinds[:2] == ["correction_start", "correction_end"]
+
+
+def test_participant_spread_scales_the_variation() -> None:
+    base = HUMANS.get("rational")().params
+    wide = sample_participant(base, np.random.default_rng(3))
+    same = sample_participant(base.replace(participant_spread=0.0), np.random.default_rng(3))
+    half = sample_participant(base.replace(participant_spread=0.5), np.random.default_rng(3))
+    assert same == base.replace(participant_spread=0.0)  # spread 0: every participant is base
+    for name in ("stiffness_N_m", "max_force_N", "pos_threshold_m", "force_noise_N"):
+        full = getattr(wide, name) / getattr(base, name) - 1.0
+        assert getattr(half, name) / getattr(base, name) - 1.0 == pytest.approx(full / 2)
+    shift = wide.reaction_delay_s - base.reaction_delay_s
+    assert half.reaction_delay_s - base.reaction_delay_s == pytest.approx(shift / 2)
+    assert math.log2(half.beta / base.beta) == pytest.approx(math.log2(wide.beta / base.beta) / 2)
+    with pytest.raises(HumanModelError, match="participant_spread"):
+        base.replace(participant_spread=3.0)
