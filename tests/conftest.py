@@ -42,3 +42,20 @@ def missing_tool(reason: str) -> NoReturn:
 def missing_tool_fixture() -> Callable[[str], NoReturn]:
     """`missing_tool` as a fixture, for test modules outside this folder's imports."""
     return missing_tool
+
+
+@pytest.fixture(scope="session")
+def corl_small(shared_datasets: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A small real CoRL 2017 import: participants 0–2, cup and table, both conditions (24
+    sessions)."""
+    from phri_data.datasets.importers import IMPORTERS
+    from phri_data.datasets.importers.run import import_study
+
+    out = tmp_path_factory.mktemp("corl-small") / "ds"
+    import_study(
+        IMPORTERS.get("iact-corl2017")(),
+        shared_datasets / "iact_corl2017",
+        out,
+        only=["corl2017-p0[0-2]-cup-*", "corl2017-p0[0-2]-table-*"],
+    )
+    return out

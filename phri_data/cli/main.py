@@ -13,6 +13,7 @@ from collections.abc import Sequence
 import typer
 
 from phri_data.cli import (
+    calibrate_cmd,
     dataset_cmd,
     demo_cmd,
     evaluate_cmd,
@@ -36,6 +37,7 @@ app.command("demo", help=demo_cmd.HELP)(demo_cmd.demo)
 app.command("evaluate", help=evaluate_cmd.HELP)(evaluate_cmd.evaluate)
 app.command("view", help=view_cmd.HELP)(view_cmd.view)
 app.command("import", help=import_cmd.HELP)(import_cmd.import_logs)
+app.command("calibrate", help=calibrate_cmd.HELP)(calibrate_cmd.calibrate)
 app.add_typer(dataset_cmd.app, name="dataset", help=dataset_cmd.HELP)
 
 

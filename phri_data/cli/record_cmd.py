@@ -22,6 +22,8 @@ Example:
   phri record --task transport --learner gp-q --combine action-biasing --sessions 5 --out runs/tr
 
   phri record --task cup --learner map --profile corl2017 --sessions 10 --out runs/cup-study
+
+  phri record --task cup --learner map --human-params runs/cal/human_params.json --out runs/cup
 """
 
 
@@ -42,6 +44,22 @@ def parse_human_params(pairs: list[str]) -> dict[str, float]:
     return out
 
 
+def resolve_human(
+    human: str, params_file: Path | None, overrides: dict[str, float]
+) -> tuple[str, dict[str, float]]:
+    """The human model and its overrides from --human, --human-params and --human-param."""
+    if params_file is None:
+        return human or "rational", overrides
+    from phri_data.humans.params_file import read_human_params
+
+    doc = read_human_params(params_file)
+    if human and human != doc.model:
+        raise ConfigError(
+            f"--human {human!r} disagrees with --human-params {params_file} (model {doc.model!r})"
+        )
+    return doc.model, {**doc.params, **overrides}
+
+
 def parse_learner_params(pairs: list[str], combine: str = "") -> dict[str, str]:
     """``["mu=0.004"]`` (+ ``--combine``) -> ``{"mu": "0.004"}``; the learner validates values."""
     out: dict[str, str] = {}
@@ -58,7 +76,12 @@ def parse_learner_params(pairs: list[str], combine: str = "") -> dict[str, str]:
 def record(
     task: str = typer.Option(..., help="Task name (phri list tasks)."),
     learner: str = typer.Option("none", help="Learner name (phri list learners)."),
-    human: str = typer.Option("rational", help="Simulated human (phri list humans)."),
+    human: str = typer.Option("", help="Simulated human (phri list humans); default rational."),
+    human_params: Path | None = typer.Option(
+        None,
+        help="A human-parameter file (phri calibrate's human_params.json): its model and "
+        "values; --human-param overrides single values on top.",
+    ),
     sessions: int = typer.Option(
         1, help=f"Number of sessions (simulated participants), 1 ≤ N ≤ {MAX_SESSIONS:,}."
     ),
@@ -112,15 +135,16 @@ def record(
     if not math.isfinite(duration) or duration < 0:
         raise ConfigError(f"--duration must be a finite number >= 0, got {duration}")
     params = parse_learner_params(learner_param, combine)
+    model, overrides = resolve_human(human, human_params, parse_human_params(human_param))
     config = RecordConfig(
         task=task,
         learner=learner,
-        human=human,
+        human=model,
         sessions=sessions,
         seed=seed,
         duration_s=duration or None,
         vary_participants=not same_participant,
-        human_overrides=parse_human_params(human_param),
+        human_overrides=overrides,
         learner_params=params,
         profile=profile,
     )

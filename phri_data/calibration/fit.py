@@ -1,0 +1,278 @@
+"""`phri calibrate`: fit a simulated human to the real sessions of an imported study.
+
+The fit (`calibrate`):
+
+1. The real sessions: every participant session of `condition` (CoRL 2017: ``A``, impedance
+   control without learning) per task, and their behaviour (`phri_data.calibration.behaviour`).
+2. A candidate parameter set θ_h (unit coordinates u, `phri_data.calibration.space`) is scored
+   by simulating `participants` sessions per task with learner ``none`` under the study's
+   learner profile (the study robot's plan) and the human's parameters at θ_h; participant i
+   of a task is drawn with ``SeedSequence([seed, i])`` around θ_h (`participant_spread` is
+   fitted too), so every candidate meets the same draws: the loss is a deterministic function
+   of u (common random numbers). loss(u) = `phri_data.calibration.loss.total_loss`.
+3. CMA-ES (Hansen's `cma`, bounds [0, 1] per coordinate, start at the centre of every range,
+   σ₀ = `SIGMA0`, seed = seed + 1 since `cma` reads 0 as "random") proposes candidates one
+   generation at a time; all sessions of a generation run on the executor together
+   (``--jobs``, process or Ray). It stops after `budget` evaluations (whole generations).
+4. The best candidate in the journal is simulated once more, and its file, report, plots and
+   per-session table are written (`phri_data.calibration.report`).
+
+Every evaluation is in the journal (`phri_data.calibration.journal`): a killed calibration
+resumes where it stopped, and only the finished fit writes the parameter file, atomically.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+
+from phri_data.calibration.journal import JOURNAL_NAME, Journal
+from phri_data.calibration.loss import MetricDistance, task_distances, total_loss
+from phri_data.calibration.sessions import RealSession, SimulationJob, real_sessions, simulate
+from phri_data.calibration.space import FitRange, fit_space, values_of
+from phri_data.errors import ConfigError
+
+SIGMA0: Final = 0.3
+"""Initial CMA-ES step size in unit coordinates: a third of every range."""
+MIN_GENERATIONS: Final = 2
+"""A budget must allow this many generations: one gives CMA-ES nothing to adapt."""
+MAX_PARTICIPANTS: Final = 1000
+JOURNAL_FORMAT: Final = "phri-data calibration journal 1"
+
+ProgressCallback = Callable[[int, int], None]
+
+
+@dataclass(frozen=True)
+class CalibrationRequest:
+    """What to fit and how (the options of ``phri calibrate``)."""
+
+    dataset: Path
+    out: Path
+    human: str = "rational"
+    condition: str = "A"
+    tasks: tuple[str, ...] | None = None
+    fit: tuple[str, ...] | None = None
+    participants: int = 10
+    budget: int = 240
+    popsize: int = 0
+    """Candidates per generation; 0: CMA-ES's default 4 + ⌊3 ln D⌋ for D fitted parameters."""
+    seed: int = 0
+    profile: str | None = None
+    """Learner profile of the simulated robot; None: the study's (`PROFILE_OF_SOURCE`)."""
+    jobs: int = 1
+    executor: str = "process"
+    overwrite: bool = False
+    """Replace a journal at `out` (after every input is checked) instead of resuming it."""
+
+
+@dataclass(frozen=True)
+class Population:
+    """The simulated participants of one candidate: their human and the sessions to run."""
+
+    human: str
+    base: tuple[tuple[str, float], ...]
+    profile: str
+    seed: int
+    participants: int
+    tasks: tuple[str, ...]
+
+    def jobs(self, values: dict[str, float]) -> list[SimulationJob]:
+        """One `SimulationJob` per task × participant for fitted `values`."""
+        overrides = tuple(sorted({**dict(self.base), **values}.items()))
+        return [
+            SimulationJob(task, "none", self.human, overrides, self.profile, self.seed, i)
+            for task in self.tasks
+            for i in range(self.participants)
+        ]
+
+
+@dataclass(frozen=True)
+class CalibrationResult:
+    """A finished fit: the best values, its loss and distances, the sessions behind them."""
+
+    values: dict[str, float]
+    loss: float
+    evaluations: int
+    resumed: int
+    distances: list[MetricDistance]
+    real: list[RealSession]
+    simulated: list[dict[str, Any]] = field(default_factory=list)
+    spec: dict[str, Any] = field(default_factory=dict)
+
+
+def calibrate(
+    request: CalibrationRequest, progress: ProgressCallback | None = None
+) -> CalibrationResult:
+    """Fit (module docstring); writes ``out/journal.jsonl`` as it goes, returns the result.
+
+    The caller writes the parameter file and report (`phri_data.calibration.report`)."""
+    import cma
+
+    from phri_data.datasets.executors import make_executor
+    from phri_data.datasets.reader import open_dataset
+    from phri_data.humans.base import HUMANS
+
+    check_request(request)
+    executor = make_executor(request.executor, request.jobs)
+    dataset = open_dataset(request.dataset)
+    real = real_sessions(dataset, condition=request.condition, tasks=request.tasks)
+    tasks = tuple(dict.fromkeys(s.task for s in real))
+    model = HUMANS.get(request.human)()
+    space = fit_space(request.fit, model.params_dict())
+    population = Population(
+        human=request.human,
+        base=(),
+        profile=request.profile or _study_profile(dataset, real),
+        seed=request.seed,
+        participants=request.participants,
+        tasks=tasks,
+    )
+    popsize = request.popsize or 4 + int(3 * np.log(len(space)))
+    if request.budget < MIN_GENERATIONS * popsize:
+        raise ConfigError(
+            f"--budget {request.budget}: too small to fit {len(space)} parameters; at least "
+            f"{MIN_GENERATIONS * popsize} ({MIN_GENERATIONS} generations of {popsize})"
+        )
+    real_by_task = {t: [s.metrics for s in real if s.task == t] for t in tasks}
+    spec = _spec(request, real, space, population, popsize)
+    request.out.mkdir(parents=True, exist_ok=True)
+    journal = Journal.open(request.out / JOURNAL_NAME, spec, fresh=request.overwrite)
+    resumed = len(journal.entries)
+    es = cma.CMAEvolutionStrategy(
+        np.full(len(space), 0.5),
+        SIGMA0,
+        {
+            "bounds": [0.0, 1.0],
+            "seed": request.seed + 1,
+            "popsize": popsize,
+            "verbose": -9,
+            "verb_log": 0,
+            "verb_disp": 0,
+        },
+    )
+    generations = request.budget // popsize
+    total = generations * popsize
+    done = 0
+    for _ in range(generations):
+        candidates = [np.asarray(x, dtype=np.float64) for x in es.ask()]
+        losses = _evaluate(candidates, space, population, real_by_task, journal, executor)
+        done += len(losses)
+        if progress is not None:
+            progress(done, total)
+        es.tell(candidates, losses)
+    best = journal.best()
+    assert best is not None  # at least MIN_GENERATIONS generations ran
+    values = values_of(space, np.array(best[0]))
+    simulated = list(executor.map_ordered(simulate, population.jobs(values)))
+    sim_by_task = _by_task(tasks, population.participants, simulated)
+    distances = task_distances(real_by_task, sim_by_task)
+    for row, job in zip(simulated, population.jobs(values), strict=True):
+        row["task"], row["participant_index"] = job.task, job.index
+    return CalibrationResult(
+        values=values,
+        loss=total_loss(distances),
+        evaluations=len(journal.entries),
+        resumed=resumed,
+        distances=distances,
+        real=real,
+        simulated=simulated,
+        spec=spec,
+    )
+
+
+def check_request(request: CalibrationRequest) -> None:
+    """ConfigError naming the option of a value out of range."""
+    if not 1 <= request.participants <= MAX_PARTICIPANTS:
+        raise ConfigError(
+            f"--participants must be between 1 and {MAX_PARTICIPANTS}, got {request.participants}"
+        )
+    if request.popsize != 0 and not 2 <= request.popsize <= 1000:
+        raise ConfigError(
+            f"--popsize must be 0 (auto) or between 2 and 1000, got {request.popsize}"
+        )
+    if request.budget < 1:
+        raise ConfigError(f"--budget must be at least 1, got {request.budget}")
+    if not 0 <= request.seed <= 2**31 - 2:
+        raise ConfigError(f"--seed must be between 0 and {2**31 - 2}, got {request.seed}")
+    if request.profile is not None:
+        from phri_data.learners.profiles import PROFILES
+
+        if request.profile not in PROFILES.names():
+            valid = ", ".join(PROFILES.names())
+            raise ConfigError(f"--profile {request.profile!r}: choose one of {valid}")
+
+
+def _evaluate(
+    candidates: Sequence[np.ndarray],
+    space: Sequence[FitRange],
+    population: Population,
+    real: dict[str, list[dict[str, float]]],
+    journal: Journal,
+    executor: Any,
+) -> list[float]:
+    """The loss of every candidate: from the journal, or simulated (all at once) and recorded."""
+    losses: list[float | None] = [journal.lookup(u.tolist()) for u in candidates]
+    todo = [i for i, loss in enumerate(losses) if loss is None]
+    jobs = [population.jobs(values_of(space, candidates[i])) for i in todo]
+    flat = [job for group in jobs for job in group]
+    results: Iterator[dict[str, Any]] = iter(executor.map_ordered(simulate, flat))
+    per = len(population.tasks) * population.participants
+    for i in todo:
+        rows = [next(results) for _ in range(per)]
+        sim = _by_task(population.tasks, population.participants, rows)
+        loss = total_loss(task_distances(real, sim))
+        journal.record(candidates[i].tolist(), loss)
+        losses[i] = loss
+    return [float(loss) for loss in losses if loss is not None]
+
+
+def _by_task(
+    tasks: Sequence[str], participants: int, rows: Sequence[dict[str, Any]]
+) -> dict[str, list[dict[str, float]]]:
+    return {t: list(rows[k * participants : (k + 1) * participants]) for k, t in enumerate(tasks)}
+
+
+def _study_profile(dataset: Any, real: Sequence[RealSession]) -> str:
+    from phri_data.learners.profiles import PROFILE_OF_SOURCE
+
+    sources = {str((dataset.session(s.session_id).row or {}).get("source")) for s in real}
+    profiles = {PROFILE_OF_SOURCE.get(src) for src in sources}
+    if len(profiles) != 1 or None in profiles:
+        raise ConfigError(
+            f"{dataset.path}: sessions of {', '.join(sorted(sources))} have no single study "
+            "profile; choose one with --profile"
+        )
+    return str(profiles.pop())
+
+
+def _spec(
+    request: CalibrationRequest,
+    real: Sequence[RealSession],
+    space: Sequence[FitRange],
+    population: Population,
+    popsize: int,
+) -> dict[str, Any]:
+    """What the journal is of (module docstring of `journal`); JSON-able."""
+    real_text = json.dumps(
+        [[s.session_id, s.metrics] for s in real], sort_keys=True, allow_nan=True
+    )
+    return {
+        "format": JOURNAL_FORMAT,
+        "human": population.human,
+        "condition": request.condition,
+        "tasks": list(population.tasks),
+        "real_sessions": len(real),
+        "real_sha256": hashlib.sha256(real_text.encode()).hexdigest(),
+        "fit": [[r.name, r.low, r.high, r.log] for r in space],
+        "participants": population.participants,
+        "seed": population.seed,
+        "profile": population.profile,
+        "popsize": popsize,
+        "sigma0": SIGMA0,
+    }
