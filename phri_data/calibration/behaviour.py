@@ -39,25 +39,31 @@ class BehaviourMetric:
 
 
 BEHAVIOUR_METRICS: Final = (
-    BehaviourMetric("effort_l2_Nm", 1.0, 1.0, "Σ over interaction samples of ‖τ_H‖₂ (N·m)"),
-    BehaviourMetric("interaction_time_s", 0.1, 1.0, "interaction samples × 0.1 s"),
-    BehaviourMetric("n_corrections", 0.5, 0.5, "contiguous runs of interaction samples"),
-    BehaviourMetric("correction_s", 0.1, 0.5, "mean duration of a correction (s)"),
+    BehaviourMetric("effort_l2_Nm", 1.0, 2.0, "Σ over interaction samples of ‖τ_H‖₂ (N·m)"),
+    BehaviourMetric("interaction_time_s", 0.1, 2.0, "interaction samples × 0.1 s"),
+    BehaviourMetric("n_corrections", 0.5, 1.0, "contiguous runs of interaction samples"),
+    BehaviourMetric("correction_s", 0.1, 1.0, "mean duration of a correction (s)"),
+    BehaviourMetric(
+        "torque_peak_to_mean", 0.05, 0.5, "largest / mean ‖τ_H‖ over interaction samples"
+    ),
     BehaviourMetric("first_onset_s", 0.1, 0.25, "start of the first correction (s)"),
     BehaviourMetric("mean_onset_s", 0.1, 0.25, "mean start time of the corrections (s)"),
     *(
         BehaviourMetric(f"peak_tau_j{j}_Nm", 0.5, 0.1, f"largest |τ_H| on joint {j} (N·m)")
         for j in range(1, 8)
     ),
-    BehaviourMetric("path_ratio", 0.01, 0.5, "executed / planned EE path length at 10 Hz"),
+    BehaviourMetric("path_ratio", 0.01, 1.0, "executed / planned EE path length at 10 Hz"),
     BehaviourMetric(
         "max_deviation_m", 0.005, 0.25, "largest distance of the executed EE from the plan (m)"
     ),
 )
 """Resolutions: one interaction sample (0.1 s, 1 N·m at the 1 N·m wrist threshold), half a
 correction, half the smallest logged torque step; 1 % of a path; 5 mm. Weights: effort and
-interaction time, the studies' outcomes, count fully; the correction pattern half; when
-corrections happen and each joint's peak torque less (seven joints together weigh 0.7)."""
+interaction time, the studies' outcomes, count twice; the number and length of corrections and
+the path length once; the
+shape of a push (peak over mean torque: 1.5–2.1 in the CoRL 2017 condition-A medians, near 1
+for a push held at a force limit) half; when corrections happen and each joint's peak torque
+less (seven joints together weigh 0.7)."""
 
 METRIC_NAMES: Final = tuple(m.name for m in BEHAVIOUR_METRICS)
 
@@ -82,6 +88,7 @@ def behaviour(
     durations = np.array([c[1] - c[0] for c in corrections_s], dtype=np.float64)
     tau = np.abs(np.asarray(interaction_tau_Nm, dtype=np.float64).reshape(-1, 7))
     peaks = tau.max(axis=0) if tau.size else np.zeros(7)
+    norms = np.linalg.norm(tau, axis=1)
     executed = np.asarray(ee_executed_world_m, dtype=np.float64).reshape(-1, 3)
     planned = np.asarray(ee_planned_world_m, dtype=np.float64).reshape(-1, 3)
     out = {
@@ -91,6 +98,9 @@ def behaviour(
         "correction_s": float(durations.mean()) if durations.size else 0.0,
         "first_onset_s": float(starts.min()) if starts.size else float("nan"),
         "mean_onset_s": float(starts.mean()) if starts.size else float("nan"),
+        "torque_peak_to_mean": (
+            float(norms.max() / norms.mean()) if norms.size and norms.mean() > 0 else float("nan")
+        ),
         **{f"peak_tau_j{j + 1}_Nm": float(peaks[j]) for j in range(7)},
         "path_ratio": path_length(executed) / max(path_length(planned), 1e-9),
         "max_deviation_m": max_distance_to_path(executed, planned),

@@ -14,8 +14,10 @@ The fit (`calibrate`):
    σ₀ = `SIGMA0`, seed = seed + 1 since `cma` reads 0 as "random") proposes candidates one
    generation at a time; all sessions of a generation run on the executor together
    (``--jobs``, process or Ray). It stops after `budget` evaluations (whole generations).
-4. The best candidate in the journal is simulated once more, and its file, report, plots and
-   per-session table are written (`phri_data.calibration.report`).
+4. The best candidate in the journal is simulated once more, and every condition of the fitted
+   tasks is simulated with it under its own learner (`phri_data.calibration.validate`: the
+   fitted condition's means, the held-out conditions and the ratios between them); its file,
+   report, plots and per-session table are written (`phri_data.calibration.report`).
 
 Every evaluation is in the journal (`phri_data.calibration.journal`): a killed calibration
 resumes where it stopped, and only the finished fit writes the parameter file, atomically.
@@ -36,6 +38,7 @@ from phri_data.calibration.journal import JOURNAL_NAME, Journal
 from phri_data.calibration.loss import MetricDistance, task_distances, total_loss
 from phri_data.calibration.sessions import RealSession, SimulationJob, real_sessions, simulate
 from phri_data.calibration.space import FitRange, fit_space, values_of
+from phri_data.calibration.validate import Validation, validate
 from phri_data.errors import ConfigError
 
 SIGMA0: Final = 0.3
@@ -59,7 +62,7 @@ class CalibrationRequest:
     tasks: tuple[str, ...] | None = None
     fit: tuple[str, ...] | None = None
     participants: int = 10
-    budget: int = 240
+    budget: int = 330
     popsize: int = 0
     """Candidates per generation; 0: CMA-ES's default 4 + ⌊3 ln D⌋ for D fitted parameters."""
     seed: int = 0
@@ -104,6 +107,8 @@ class CalibrationResult:
     real: list[RealSession]
     simulated: list[dict[str, Any]] = field(default_factory=list)
     spec: dict[str, Any] = field(default_factory=dict)
+    validation: Validation | None = None
+    """Every condition of the dataset's fitted tasks, simulated with the fitted human."""
 
 
 def calibrate(
@@ -112,8 +117,6 @@ def calibrate(
     """Fit (module docstring); writes ``out/journal.jsonl`` as it goes, returns the result.
 
     The caller writes the parameter file and report (`phri_data.calibration.report`)."""
-    import cma
-
     from phri_data.datasets.executors import make_executor
     from phri_data.datasets.reader import open_dataset
     from phri_data.humans.base import HUMANS
@@ -128,25 +131,84 @@ def calibrate(
     population = Population(
         human=request.human,
         base=(),
-        profile=request.profile or _study_profile(dataset, real),
+        profile=request.profile or study_profile(dataset, real),
         seed=request.seed,
         participants=request.participants,
         tasks=tasks,
     )
-    popsize = request.popsize or 4 + int(3 * np.log(len(space)))
-    if request.budget < MIN_GENERATIONS * popsize:
-        raise ConfigError(
-            f"--budget {request.budget}: too small to fit {len(space)} parameters; at least "
-            f"{MIN_GENERATIONS * popsize} ({MIN_GENERATIONS} generations of {popsize})"
-        )
+    popsize = population_size(request, len(space))
     real_by_task = {t: [s.metrics for s in real if s.task == t] for t in tasks}
-    spec = _spec(request, real, space, population, popsize)
+    spec = journal_spec(request, real, space, population, popsize)
     request.out.mkdir(parents=True, exist_ok=True)
     journal = Journal.open(request.out / JOURNAL_NAME, spec, fresh=request.overwrite)
     resumed = len(journal.entries)
+    values = run_cma(space, population, real_by_task, journal, popsize, request, executor, progress)
+    simulated = list(executor.map_ordered(simulate, population.jobs(values)))
+    sim_by_task = sessions_by_task(tasks, population.participants, simulated)
+    distances = task_distances(real_by_task, sim_by_task)
+    for row, job in zip(simulated, population.jobs(values), strict=True):
+        row["task"], row["participant_index"] = job.task, job.index
+    every = real_sessions(dataset, condition=None, tasks=tasks)
+    validation = validate(
+        every,
+        {s.condition: s.learner for s in every},
+        human=request.human,
+        overrides=tuple(sorted(values.items())),
+        profile=population.profile,
+        participants=request.participants,
+        seed=request.seed,
+        fitted=[request.condition],
+        executor=executor,
+    )
+    return CalibrationResult(
+        values=values,
+        loss=total_loss(distances, sim_by_task),
+        evaluations=len(journal.entries),
+        resumed=resumed,
+        distances=distances,
+        real=real,
+        simulated=simulated,
+        spec=spec,
+        validation=validation,
+    )
+
+
+def population_size(request: CalibrationRequest, dims: int) -> int:
+    """Candidates per generation; ConfigError when the budget holds fewer than two."""
+    popsize = request.popsize or 4 + int(3 * np.log(dims))
+    if request.budget < MIN_GENERATIONS * popsize:
+        raise ConfigError(
+            f"--budget {request.budget}: too small to fit {dims} parameters; at least "
+            f"{MIN_GENERATIONS * popsize} ({MIN_GENERATIONS} generations of {popsize})"
+        )
+    return popsize
+
+
+def run_cma(
+    space: Sequence[FitRange],
+    population: Population,
+    real: dict[str, list[dict[str, float]]],
+    journal: Journal,
+    popsize: int,
+    request: CalibrationRequest,
+    executor: Any,
+    progress: ProgressCallback | None = None,
+    start: dict[str, float] | None = None,
+    sigma0: float = SIGMA0,
+) -> dict[str, float]:
+    """CMA-ES over `space` for `request.budget` evaluations (whole generations), every one in
+    `journal`; starts at `start` (values; None: the centre of every range); returns the values
+    of the journal's best candidate."""
+    import cma
+
+    x0 = (
+        np.full(len(space), 0.5)
+        if start is None
+        else np.array([r.unit(start[r.name]) for r in space])
+    )
     es = cma.CMAEvolutionStrategy(
-        np.full(len(space), 0.5),
-        SIGMA0,
+        x0,
+        sigma0,
         {
             "bounds": [0.0, 1.0],
             "seed": request.seed + 1,
@@ -161,28 +223,41 @@ def calibrate(
     done = 0
     for _ in range(generations):
         candidates = [np.asarray(x, dtype=np.float64) for x in es.ask()]
-        losses = _evaluate(candidates, space, population, real_by_task, journal, executor)
+        losses = _evaluate(candidates, space, population, real, journal, executor)
         done += len(losses)
         if progress is not None:
             progress(done, total)
         es.tell(candidates, losses)
     best = journal.best()
     assert best is not None  # at least MIN_GENERATIONS generations ran
-    values = values_of(space, np.array(best[0]))
-    simulated = list(executor.map_ordered(simulate, population.jobs(values)))
-    sim_by_task = _by_task(tasks, population.participants, simulated)
-    distances = task_distances(real_by_task, sim_by_task)
-    for row, job in zip(simulated, population.jobs(values), strict=True):
-        row["task"], row["participant_index"] = job.task, job.index
-    return CalibrationResult(
-        values=values,
-        loss=total_loss(distances),
-        evaluations=len(journal.entries),
-        resumed=resumed,
-        distances=distances,
-        real=real,
-        simulated=simulated,
-        spec=spec,
+    return values_of(space, np.array(best[0]))
+
+
+def check_human(
+    request: CalibrationRequest,
+    params: dict[str, float],
+    progress: ProgressCallback | None = None,
+) -> Validation:
+    """No fit: simulate every condition of the dataset's tasks with the human `request.human`
+    at `params` (e.g. a human-parameter file fitted on another study) and compare."""
+    from phri_data.datasets.executors import make_executor
+    from phri_data.datasets.reader import open_dataset
+
+    check_request(request)
+    executor = make_executor(request.executor, request.jobs)
+    dataset = open_dataset(request.dataset)
+    every = real_sessions(dataset, condition=None, tasks=request.tasks)
+    return validate(
+        every,
+        {s.condition: s.learner for s in every},
+        human=request.human,
+        overrides=tuple(sorted(params.items())),
+        profile=request.profile or study_profile(dataset, every),
+        participants=request.participants,
+        seed=request.seed,
+        fitted=[],
+        executor=executor,
+        progress=progress,
     )
 
 
@@ -225,20 +300,22 @@ def _evaluate(
     per = len(population.tasks) * population.participants
     for i in todo:
         rows = [next(results) for _ in range(per)]
-        sim = _by_task(population.tasks, population.participants, rows)
-        loss = total_loss(task_distances(real, sim))
+        sim = sessions_by_task(population.tasks, population.participants, rows)
+        loss = total_loss(task_distances(real, sim), sim)
         journal.record(candidates[i].tolist(), loss)
         losses[i] = loss
     return [float(loss) for loss in losses if loss is not None]
 
 
-def _by_task(
+def sessions_by_task(
     tasks: Sequence[str], participants: int, rows: Sequence[dict[str, Any]]
 ) -> dict[str, list[dict[str, float]]]:
+    """Simulated rows in `Population.jobs` order, grouped by task."""
     return {t: list(rows[k * participants : (k + 1) * participants]) for k, t in enumerate(tasks)}
 
 
-def _study_profile(dataset: Any, real: Sequence[RealSession]) -> str:
+def study_profile(dataset: Any, real: Sequence[RealSession]) -> str:
+    """The learner profile of the study the sessions come from (their ``source``)."""
     from phri_data.learners.profiles import PROFILE_OF_SOURCE
 
     sources = {str((dataset.session(s.session_id).row or {}).get("source")) for s in real}
@@ -251,14 +328,15 @@ def _study_profile(dataset: Any, real: Sequence[RealSession]) -> str:
     return str(profiles.pop())
 
 
-def _spec(
+def journal_spec(
     request: CalibrationRequest,
     real: Sequence[RealSession],
     space: Sequence[FitRange],
     population: Population,
     popsize: int,
 ) -> dict[str, Any]:
-    """What the journal is of (module docstring of `journal`); JSON-able."""
+    """What the journal is of (module docstring of `journal`); JSON-able. The population's
+    base overrides are part of it (a twin's fixed spread)."""
     real_text = json.dumps(
         [[s.session_id, s.metrics] for s in real], sort_keys=True, allow_nan=True
     )
@@ -275,4 +353,5 @@ def _spec(
         "profile": population.profile,
         "popsize": popsize,
         "sigma0": SIGMA0,
+        "base": [list(kv) for kv in population.base],
     }

@@ -8,8 +8,13 @@ sessions where the metric is defined:
 * the two-sample Kolmogorov–Smirnov statistic KS ∈ [0, 1] (`scipy.stats.ks_2samp`): the shape of
   its distribution over sessions, i.e. the spread across participants.
 
-loss = mean over tasks of Σ_m w_m (r² + KS). A metric that one side never defines (e.g. onsets
-when one side never corrects) counts r² = KS = 1.
+loss = mean over tasks of [Σ_m w_m (r² + KS) + realism penalty]. A metric that one side never
+defines (e.g. onsets when one side never corrects) counts r² = KS = 1.
+
+The realism penalty keeps the fit away from humans that match the sums by pushing unlike people
+(`realism_penalty`): a simulated session pays for the share of its contact time at the force
+limit above `FORCE_LIMIT_SHARE_MAX` and for an executed path longer than `PATH_RATIO_MAX` × the
+planned one (hinges, so the loss stays continuous), weighted by `REALISM_WEIGHT`.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Final
 
 import numpy as np
 from scipy import stats
@@ -24,6 +30,13 @@ from scipy import stats
 from phri_data.calibration.behaviour import BEHAVIOUR_METRICS, BehaviourMetric
 
 Summary = Mapping[str, float]
+
+FORCE_LIMIT_SHARE_MAX: Final = 0.25
+"""Realism: no simulated session spends more of its contact time at the force limit."""
+PATH_RATIO_MAX: Final = 1.5
+"""Realism: no simulated executed path is longer than this × the planned one."""
+REALISM_WEIGHT: Final = 4.0
+"""Weight of each realism hinge, per task: as much as effort and interaction time together."""
 
 
 @dataclass(frozen=True)
@@ -91,10 +104,28 @@ def task_distances(
     ]
 
 
-def total_loss(distances: Sequence[MetricDistance]) -> float:
-    """Mean over tasks of the summed weighted terms."""
+def total_loss(
+    distances: Sequence[MetricDistance], sim: Mapping[str, Sequence[Summary]] | None = None
+) -> float:
+    """Mean over tasks of the summed weighted terms plus, given the simulated sessions, the
+    realism penalty of each task."""
     tasks = {d.task for d in distances}
-    return sum(d.term for d in distances) / max(len(tasks), 1)
+    penalty = sum(realism_penalty(rows) for rows in (sim or {}).values())
+    return (sum(d.term for d in distances) + penalty) / max(len(tasks), 1)
+
+
+def realism_penalty(sim: Sequence[Summary]) -> float:
+    """REALISM_WEIGHT × [mean over sessions of max(0, f − 0.25)/0.75 + max(0, p/1.5 − 1)], f
+    the share of contact at the force limit and p the path ratio (0 for realistic sessions)."""
+    if not sim:
+        return 0.0
+    force = [
+        max(0.0, float(r.get("at_force_limit_fraction", 0.0)) - FORCE_LIMIT_SHARE_MAX) for r in sim
+    ]
+    path = [max(0.0, float(r.get("path_ratio", 1.0)) / PATH_RATIO_MAX - 1.0) for r in sim]
+    return REALISM_WEIGHT * (
+        float(np.mean(force)) / (1.0 - FORCE_LIMIT_SHARE_MAX) + float(np.mean(path))
+    )
 
 
 def _defined(rows: Sequence[Summary], name: str) -> np.ndarray:

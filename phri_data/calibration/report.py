@@ -17,6 +17,7 @@ locked versions gives the same bytes.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Final
 
@@ -26,6 +27,9 @@ import pyarrow.parquet as pq
 
 from phri_data.calibration.behaviour import BEHAVIOUR_METRICS, METRIC_NAMES
 from phri_data.calibration.fit import CalibrationResult
+from phri_data.calibration.loss import FORCE_LIMIT_SHARE_MAX, PATH_RATIO_MAX
+from phri_data.calibration.twins import Twin
+from phri_data.calibration.validate import Validation, validation_lines
 from phri_data.datasets.atomic import atomic_path, atomic_write_bytes
 from phri_data.humans.params_file import HumanParamsFile
 
@@ -40,10 +44,6 @@ PLOT_METRICS: Final = (
     "correction_s",
     "path_ratio",
 )
-FORCE_LIMIT_SHARE_MAX: Final = 0.25
-"""Realism check: no simulated session spends more of its contact time at the force limit."""
-PATH_RATIO_MAX: Final = 1.5
-"""Realism check: no simulated executed path is longer than this × the planned one."""
 
 
 def write_outputs(result: CalibrationResult, out: Path) -> list[Path]:
@@ -77,6 +77,8 @@ def write_outputs(result: CalibrationResult, out: Path) -> list[Path]:
         },
         "versions": current_provenance(),
     }
+    if result.validation is not None:
+        calibration["validation"] = result.validation.to_dict()
     doc = HumanParamsFile(model=spec["human"], params=result.values, calibration=calibration)
     paths = [
         atomic_write_bytes(out / PARAMS_NAME, doc.to_json()),
@@ -87,6 +89,40 @@ def write_outputs(result: CalibrationResult, out: Path) -> list[Path]:
     if plot is not None:
         paths.append(plot)
     return paths
+
+
+def write_check(validation: Validation, source: str, dataset: Path, out: Path) -> Path:
+    """``out/report.md`` of a check without fit (`phri_data.calibration.fit.check_human`)."""
+    lines = [
+        f"# Check of {source} on {dataset}",
+        "",
+        "Every condition of the dataset under its own learner, the same simulated participants "
+        f"in each (paired), profile {validation.profile}, {validation.participants} per task, "
+        f"seed {validation.seed}. Nothing here was fitted: every condition is held out.",
+        "",
+        *validation_lines(validation),
+        "",
+    ]
+    return atomic_write_bytes(out / REPORT_NAME, "\n".join(lines).encode())
+
+
+def write_twins_report(twins: Sequence[Twin], out: Path) -> Path:
+    """``out/report.md`` of a per-participant fit: each twin's loss and, per task, the real and
+    simulated mean effort and interaction time of its participant."""
+    lines = [
+        "# Twins: one fitted human per participant",
+        "",
+        "| participant | task | metric | real mean | twin mean | ratio | KS | loss |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for twin in twins:
+        for d in twin.distances:
+            if d.metric in ("effort_l2_Nm", "interaction_time_s"):
+                lines.append(
+                    f"| {twin.participant} | {d.task} | {d.metric} | {_fmt(d.mean_real)} | "
+                    f"{_fmt(d.mean_sim)} | {d.ratio:.2f} | {d.ks:.2f} | {twin.loss:.3g} |"
+                )
+    return atomic_write_bytes(out / REPORT_NAME, ("\n".join(lines) + "\n").encode())
 
 
 def realism(result: CalibrationResult) -> dict[str, float]:
@@ -144,6 +180,17 @@ def report_text(result: CalibrationResult) -> str:
         f"![distributions]({PLOT_NAME})",
         "",
     ]
+    if result.validation is not None:
+        lines += [
+            "## Every condition, simulated with the fitted human",
+            "",
+            "Each condition under its own learner, the same simulated participants in each "
+            f"(paired), profile {result.validation.profile}; the study's condition "
+            f"{spec['condition']} was fitted, the others are held out.",
+            "",
+            *validation_lines(result.validation),
+            "",
+        ]
     return "\n".join(lines)
 
 

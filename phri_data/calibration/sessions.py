@@ -34,20 +34,23 @@ DIAGNOSTICS: Final = ("at_force_limit_fraction", "theta_final")
 
 @dataclass(frozen=True)
 class RealSession:
-    """One real session: id, task, participant, condition and its behaviour metrics."""
+    """One real session: id, task, participant, condition, the learner standing for the
+    condition (sessions.parquet ``learner``) and its behaviour metrics."""
 
     session_id: str
     task: str
     participant: str
     condition: str
+    learner: str
     metrics: dict[str, float]
 
 
 def real_sessions(
-    dataset: Dataset, *, condition: str, tasks: Sequence[str] | None = None
+    dataset: Dataset, *, condition: str | None, tasks: Sequence[str] | None = None
 ) -> list[RealSession]:
-    """The participant sessions of `dataset` in `condition` (e.g. "A"), of `tasks` (None:
-    every task they cover), in dataset order; ConfigError naming the dataset when none match."""
+    """The participant sessions of `dataset` in `condition` (e.g. "A"; None: every condition),
+    of `tasks` (None: every task they cover), in dataset order; ConfigError naming the dataset
+    when none match."""
     from phri_data.recorders.tables import read_rows_table
 
     where = dataset.sessions_table
@@ -60,13 +63,14 @@ def real_sessions(
         r
         for r in rows
         if r.get("participant")
-        and r.get("condition") == condition
+        and (condition is None or r.get("condition") == condition)
         and (tasks is None or r.get("task") in tasks)
     ]
     if not picked:
         conditions = sorted({str(r.get("condition")) for r in rows if r.get("participant")})
         raise ConfigError(
-            f"{where}: no participant session in condition {condition!r}"
+            f"{where}: no participant session"
+            + ("" if condition is None else f" in condition {condition!r}")
             + (f" of tasks {', '.join(tasks)}" if tasks else "")
             + f" (conditions: {', '.join(conditions) or 'none'})"
         )
@@ -92,7 +96,16 @@ def real_sessions(
             ee_executed_world_m=resample_path(t_s, steps.ee_pos_world_m),
             ee_planned_world_m=first_plan[sid],
         )
-        out.append(RealSession(sid, str(r["task"]), str(r["participant"]), condition, metrics))
+        out.append(
+            RealSession(
+                sid,
+                str(r["task"]),
+                str(r["participant"]),
+                str(r["condition"]),
+                str(r["learner"]),
+                metrics,
+            )
+        )
     return out
 
 

@@ -49,7 +49,7 @@ class FitRange:
 
 
 FIT_RANGES: Final = (
-    FitRange("reaction_delay_s", 0.1, 0.5, log=False),
+    FitRange("reaction_delay_s", 0.1, 0.8, log=False),
     FitRange("pos_threshold_m", 0.02, 0.2, log=True),
     FitRange("rot_threshold_rad", 0.1, 1.0, log=True),
     FitRange("max_push_s", 0.3, 4.0, log=True),
@@ -59,11 +59,14 @@ FIT_RANGES: Final = (
     FitRange("max_torque_Nm", 0.3, 4.0, log=True),
     FitRange("force_noise_N", 0.1, 5.0, log=True),
     FitRange("beta", 1.0, 100.0, log=True),
-    FitRange("fatigue_rate", 0.0, 0.5, log=False),
+    FitRange("fatigue_rate", 0.0, 0.8, log=False),
+    FitRange("threshold_growth", 0.0, 0.5, log=False),
     FitRange("participant_spread", 0.0, 1.5, log=False),
 )
 """The default fit: reaction delay, thresholds, push and pause lengths, stiffness, force and
-torque limits, noise, rationality (β), fatigue and the spread of participants."""
+torque limits, noise, rationality (β), fatigue (weaker pushes, later onsets) and the spread of
+participants. The first fit on the CoRL 2017 logs ran into the upper ends of the delay (0.5 s)
+and fatigue (0.5) ranges, hence 0.8."""
 
 
 def fit_space(

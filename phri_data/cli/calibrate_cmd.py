@@ -3,11 +3,20 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 
 from phri_data.datasets.executors import MAX_JOBS
 from phri_data.errors import ConfigError
+
+if TYPE_CHECKING:
+    from phri_data.calibration.fit import CalibrationRequest
+
+TWIN_PARTICIPANTS = 4
+"""Simulated sessions per task of a twin (the study has 2 attempts per task and person)."""
+TWIN_BUDGET = 88
+"""Evaluations per twin: 8 generations of 11."""
 
 HELP = """Fit a simulated human's parameters to the real participants of an imported study.
 
@@ -34,11 +43,26 @@ def calibrate(
         "", help="Comma-separated tasks to fit, e.g. cup,table,laptop (default: every task)."
     ),
     fit: str = typer.Option(
-        "", help="Comma-separated parameters to fit (default: all 12 of the fit ranges)."
+        "", help="Comma-separated parameters to fit (default: all 13 of the fit ranges)."
     ),
-    participants: int = typer.Option(10, help="Simulated participants per task, 1 ≤ P ≤ 1000."),
+    participants: int = typer.Option(
+        0,
+        help="Simulated participants per task (per twin: sessions per task), 1 ≤ P ≤ 1000; "
+        "0: 10, or 4 per twin.",
+    ),
     budget: int = typer.Option(
-        240, help="Candidate evaluations (whole CMA-ES generations), at least two generations."
+        0,
+        help="Candidate evaluations (whole CMA-ES generations, at least two; per twin with "
+        "--per-participant); 0: 330, or 88 per twin.",
+    ),
+    per_participant: bool = typer.Option(
+        False,
+        help="Fit one twin per study participant on that participant's sessions: "
+        "OUT/twins/<participant>.json and OUT/twins.json, for `phri evaluate --mode "
+        "closed-loop --twins OUT/twins.json`.",
+    ),
+    start: Path | None = typer.Option(
+        None, help="--per-participant: start every twin from this human-parameter file."
     ),
     popsize: int = typer.Option(0, help="Candidates per generation (0: CMA-ES's default)."),
     seed: int = typer.Option(0, help="Seed of the simulated participants and of CMA-ES."),
@@ -48,6 +72,11 @@ def calibrate(
     jobs: int = typer.Option(1, help=f"Sessions simulated in parallel, 1 ≤ J ≤ {MAX_JOBS}."),
     executor: str = typer.Option(
         "process", help="process (local pool of --jobs) or ray (RAY_ADDRESS, else a local Ray)."
+    ),
+    human_params: Path | None = typer.Option(
+        None,
+        help="Do not fit: check this human-parameter file against every condition of DATASET "
+        "(e.g. a CoRL 2017 fit on the HRI 2018 import) and write OUT/report.md.",
     ),
     overwrite: bool = typer.Option(
         False, help="Start afresh: replace the journal at --out (once the inputs are checked)."
@@ -60,7 +89,7 @@ def calibrate(
     from phri_data.calibration.report import realism, write_outputs
     from phri_data.cli.progress import progress_bar
 
-    _check_out(out, JOURNAL_NAME)
+    _check_out(out, JOURNAL_NAME, allow_report=human_params is not None)
     request = CalibrationRequest(
         dataset=dataset,
         out=out,
@@ -68,8 +97,8 @@ def calibrate(
         condition=condition,
         tasks=_names(tasks),
         fit=_names(fit),
-        participants=participants,
-        budget=budget,
+        participants=participants or (TWIN_PARTICIPANTS if per_participant else 10),
+        budget=budget or (TWIN_BUDGET if per_participant else 330),
         popsize=popsize,
         seed=seed,
         profile=profile or None,
@@ -77,6 +106,12 @@ def calibrate(
         executor=executor,
         overwrite=overwrite,
     )
+    if human_params is not None:
+        _check_file(request, human_params, human, quiet)
+        return
+    if per_participant:
+        _fit_twins(request, start, quiet)
+        return
     with progress_bar(f"calibrating {human}", enabled=not quiet) as callback:
         result = run_fit(request, progress=callback)
     write_outputs(result, out)
@@ -98,14 +133,60 @@ def calibrate(
     typer.echo(f"wrote {out / 'human_params.json'} and {out / 'report.md'}")
 
 
+def _fit_twins(request: CalibrationRequest, start: Path | None, quiet: bool) -> None:
+    from phri_data.calibration.report import write_twins_report
+    from phri_data.calibration.twins import TWINS_INDEX, calibrate_twins
+    from phri_data.cli.progress import progress_bar
+    from phri_data.humans.base import HUMANS
+    from phri_data.humans.params_file import read_human_params
+
+    begin = None
+    if start is not None:
+        doc = read_human_params(start)
+        params = HUMANS.get(doc.model)(**doc.params).params.to_dict()
+        begin = {k: float(v) for k, v in params.items() if not isinstance(v, str)}
+    with progress_bar("fitting twins", enabled=not quiet) as callback:
+        twins = calibrate_twins(request, begin, callback)
+    report = write_twins_report(twins, request.out)
+    for twin in twins:
+        typer.echo(f"{twin.participant}: loss {twin.loss:.3g} -> {twin.file}")
+    typer.echo(f"wrote {request.out / TWINS_INDEX} and {report}")
+
+
+def _check_file(request: CalibrationRequest, path: Path, human: str, quiet: bool) -> None:
+    import dataclasses
+
+    from phri_data.calibration.fit import check_human
+    from phri_data.calibration.report import write_check
+    from phri_data.cli.progress import progress_bar
+    from phri_data.humans.params_file import read_human_params
+
+    doc = read_human_params(path)
+    if human != "rational" and human != doc.model:
+        raise ConfigError(f"--human {human!r} disagrees with --human-params {path} ({doc.model!r})")
+    request = dataclasses.replace(request, human=doc.model)
+    with progress_bar(f"checking {path.name}", enabled=not quiet) as callback:
+        validation = check_human(request, doc.params, progress=callback)
+    request.out.mkdir(parents=True, exist_ok=True)
+    report = write_check(validation, str(path), request.dataset, request.out)
+    for r in validation.ratios:
+        typer.echo(
+            f"{r.task:<10} {r.metric:<18} {'/'.join(r.conditions)} study {r.real:.3g} "
+            f"sim {r.sim:.3g} (p {r.p_value:.2g})"
+        )
+    typer.echo(f"wrote {report}")
+
+
 def _names(text: str) -> tuple[str, ...] | None:
     names = tuple(n.strip() for n in text.split(",") if n.strip())
     return names or None
 
 
-def _check_out(out: Path, journal: str) -> None:
-    """Refuse a --out that is a file, or a non-empty folder that holds no calibration."""
+def _check_out(out: Path, journal: str, *, allow_report: bool = False) -> None:
+    """Refuse a --out that is a file, or a non-empty folder that holds no calibration (or, for
+    a check, no earlier check's report)."""
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {out}: exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()) and not (out / journal).is_file():
+    ours = (out / journal).is_file() or (allow_report and (out / "report.md").is_file())
+    if out.is_dir() and any(out.iterdir()) and not ours:
         raise ConfigError(f"--out {out}: not empty and holds no calibration ({journal})")

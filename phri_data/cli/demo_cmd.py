@@ -68,19 +68,22 @@ def demo(
     from phri_data.cli.progress import progress_bar
     from phri_data.datasets.executors import make_executor
     from phri_data.datasets.query import summarize_effort
-    from phri_data.evaluators.scientific_check import run_scientific_check
+    from phri_data.evaluators.scientific_check import HUMAN, run_scientific_check
     from phri_data.recorders.config import RecordConfig
     from phri_data.recorders.record import record_dataset
 
     configs = [  # checks --sessions and --seed before anything is written
-        RecordConfig(task=t, learner=lrn, human="rational", sessions=sessions, seed=seed)
+        RecordConfig(task=t, learner=lrn, human=HUMAN, sessions=sessions, seed=seed)
         for t in DEMO_TASKS
         for lrn in DEMO_LEARNERS
     ]
     make_executor("process", jobs)  # checks --jobs
     prepare_demo_dir(out)
     dataset = out / "dataset"
-    typer.echo("phri demo: simulated sessions (MuJoCo JACO2 twin, rational human)")
+    typer.echo(
+        f"phri demo: simulated sessions (MuJoCo JACO2 twin, the {HUMAN} human fitted to the "
+        "study's participants, the study robot's planner)"
+    )
     with progress_bar("recording demo", enabled=not quiet) as callback:
         result = record_dataset(configs, dataset, jobs=jobs, name="phri-demo", progress=callback)
     typer.echo(summarize_effort(dataset))

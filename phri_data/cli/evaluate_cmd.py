@@ -27,6 +27,12 @@ Example:
   phri evaluate runs/corl2017 --learners map --mode replay --out runs/corl2017-eval
 
 Replaying imported study sessions (default --profile: their study's) also compares the replayed weights with the study robot's, session by session (study_sessions.parquet, plots/study_final.png).
+
+Closed loop on real sessions, with a twin per participant:
+
+  phri calibrate runs/corl2017 --per-participant --tasks cup,table,laptop --jobs 2 --out runs/twins
+
+  phri evaluate runs/corl2017 --learners map,none --mode closed-loop --twins runs/twins/twins.json --out runs/corl2017-twins
 """  # noqa: E501
 
 
@@ -85,6 +91,12 @@ def evaluate(
         "hri2018 replays an imported session's logged plans). Default: an imported "
         "session's study profile (iact-corl2017: corl2017, iact-hri2018: hri2018), else dense.",
     ),
+    twins: Path | None = typer.Option(
+        None,
+        help="--mode closed-loop on an imported study: re-simulate each real session with its "
+        "participant's twin (twins.json of `phri calibrate --per-participant`); the report "
+        "puts the real and the twin's outcome of the recorded learner side by side.",
+    ),
     overwrite: bool = typer.Option(False, help="Replace a previous evaluation at --out."),
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
@@ -116,6 +128,7 @@ def evaluate(
             overwrite=overwrite,
             learner_params=params,
             profile=profile or None,
+            twins=twins,
         )
     for sid, reason in sorted(result.skipped.items()):
         typer.echo(f"phri: skipped invalid session {sid}: {' '.join(reason.split())}", err=True)

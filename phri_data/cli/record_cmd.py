@@ -116,10 +116,11 @@ def record(
         "control-sharing (Knox & Stone).",
     ),
     profile: str = typer.Option(
-        "dense",
-        help="Learner profile of the deforming learners (phri list profiles): dense (every "
-        "waypoint free, replanned from the measured state) or a study robot's planner and "
-        "update rules, corl2017 or hri2018.",
+        "",
+        help="Learner profile of the deforming learners (phri list profiles): a study robot's "
+        "planner and update rules, corl2017 or hri2018, or dense (every waypoint free, "
+        "replanned from the measured state). Default: the task's study robot (corl2017 for "
+        "cup/table/laptop/human, hri2018 for cup-table/hri-table), dense for other tasks.",
     ),
     same_participant: bool = typer.Option(
         False, help="Do not vary the human's parameters between sessions."

@@ -22,7 +22,7 @@ import dataclasses
 import json
 import math
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -118,6 +118,19 @@ class Dataset:
         if sid and sid != session_id:
             raise DatasetError(f"{entry.steps_path}: holds session {sid!r}, not {session_id!r}")
         return block
+
+    def with_configs(self, configs: Mapping[str, str]) -> Dataset:
+        """The same dataset with the ``config_json`` of some sessions replaced (session id ->
+        JSON `SessionConfig`), e.g. real sessions given their participants' twins."""
+        entries = tuple(
+            SessionEntry(
+                e.session_id, {**(e.row or {}), "config_json": configs[e.session_id]}, e.steps_path
+            )
+            if e.session_id in configs and e.row is not None
+            else e
+            for e in self.sessions
+        )
+        return Dataset(path=self.path, manifest=self.manifest, sessions=entries)
 
     def config(self, session_id: str) -> SessionConfig:
         """The session's resolved `SessionConfig` from its ``config_json`` column."""

@@ -23,6 +23,7 @@ The input dataset is only read, never written.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,6 +53,7 @@ from phri_data.evaluators.tables import (
     SUMMARY_SCHEMA,
     THETAS_SCHEMA,
 )
+from phri_data.evaluators.twins import render_twins, twin_rows
 
 ProgressCallback = Callable[[int, int], None]
 BASELINE = "none"
@@ -86,6 +88,7 @@ def evaluate(
     n_resamples: int = N_RESAMPLES,
     learner_params: Mapping[str, Mapping[str, str]] | None = None,
     profile: str | None = None,
+    twins: str | Path | None = None,
 ) -> EvaluationResult:
     """Evaluate `learners` on every session of `dataset` in `mode`; write into `out_dir`.
 
@@ -94,7 +97,9 @@ def evaluate(
     (e.g. ``{"gp-q": {"combine": "action-biasing"}}``); profile: the learner profile of every
     replay (`phri_data.learners.profiles`; None: each session's default, its study's profile
     for an imported session, ``dense`` otherwise; closed-loop re-simulates with the recorder's
-    ``dense``). See the module docstring for the steps.
+    ``dense``); twins: a ``twins.json`` whose twins re-simulate the imported sessions of their
+    participants in closed loop (`phri_data.evaluators.twins`). See the module docstring for
+    the steps.
     """
     names = check_learners(learners)
     params = check_learner_params(names, learner_params or {})
@@ -105,6 +110,13 @@ def evaluate(
         raise EvaluationError(f"--jobs must be >= 1, got {jobs}")
     make_executor(executor, jobs)  # unknown executor (or Ray missing): fail before any work
     ds = dataset if isinstance(dataset, Dataset) else open_dataset(dataset)
+    if twins is not None:
+        from phri_data.evaluators.twins import twin_configs
+        from phri_data.humans.params_file import read_twins
+
+        if mode != "closed-loop":
+            raise EvaluationError(f"--twins applies to --mode closed-loop only, not {mode!r}")
+        ds = ds.with_configs(twin_configs(ds, read_twins(twins)))
     out = Path(out_dir)
     outputs.check_out_dir(out, ds.path, overwrite)
     valid, skipped = check_sessions(ds, mode, skip_invalid)
@@ -235,9 +247,8 @@ def plan_jobs(
 ) -> tuple[list[EvalJob], list[dict[str, Any]]]:
     """Jobs for applicable (session × learner) pairs and every metrics row (in output order:
     sessions in dataset order, learners in the given order), metrics still null. profile:
-    that of every replay (None: `default_profile` of the session's source)."""
+    that of every replay (None: `recorded_profile` of the session)."""
     from phri_data.learners import LEARNERS
-    from phri_data.learners.profiles import default_profile
     from phri_data.tasks import TASKS
 
     plan, rows = [], []
@@ -271,12 +282,27 @@ def plan_jobs(
                         theta_star=None if theta_star is None else tuple(map(float, theta_star)),
                         learner_params=(learner_params or {}).get(name, ()),
                         logged=is_logged(row),
-                        profile=profile or default_profile(row.get("source")),
+                        profile=profile or recorded_profile(row),
                         mcap_path=str(ds.path / "sessions" / f"{sid}.mcap"),
                         condition=str(row.get("learner") or ""),
                     )
                 )
     return plan, rows
+
+
+def recorded_profile(row: Mapping[str, Any]) -> str:
+    """The profile a session replays under by default: a simulated session's own (its config's
+    ``profile``; absent before format 1.2.0: ``dense``), an imported one's study's."""
+    from phri_data.learners.profiles import DEFAULT_PROFILE, default_profile
+
+    text = row.get("config_json")
+    if text:
+        try:
+            value = json.loads(text).get("profile", DEFAULT_PROFILE)
+        except (json.JSONDecodeError, AttributeError):
+            return DEFAULT_PROFILE  # the job's own config check names the bad field
+        return str(value)
+    return default_profile(row.get("source"))
 
 
 def run_jobs(
@@ -370,6 +396,9 @@ def _write(
                 study_agreement.PLOT_FILE if study_agreement.PLOT_FILE in study_files else None,
             ),
             profiles=sorted(set(profiles.values())) if result.mode == "replay" else (),
+            twins=render_twins(twin_rows(session_rows, result.metrics))
+            if result.mode == "closed-loop"
+            else (),
         )
     )
     files += [*plots, outputs.write_text(out, outputs.REPORT_FILE, text)]

@@ -39,6 +39,8 @@ class ReportInput:
     robot, session by session)."""
     profiles: Sequence[str] = ()
     """The learner profiles the sessions were replayed under."""
+    twins: Sequence[str] = ()
+    """Markdown lines of `phri_data.evaluators.twins.render_twins` (closed loop with twins)."""
 
 
 def render_report(r: ReportInput) -> str:
@@ -80,6 +82,7 @@ def render_report(r: ReportInput) -> str:
     lines += _study_comparison(r)
     lines += render_comparison(r.study_rows, r.study_citations)
     lines += list(r.study_sessions)
+    lines += list(r.twins)
     if r.plots:
         lines += ["", "## Plots", ""]
         lines += [f"![{p}]({p})" for p in r.plots]

@@ -5,9 +5,11 @@ CoRL 2017: with online learning (condition B, learner ``map``) participants spen
 and less interaction time than with impedance control only (condition A, ``none``), on the cup,
 table and laptop tasks (effort none/map 2.7, 3.0, 4.8; interaction time 2.3, 2.2, 4.5).
 
-`run_scientific_check` records `PARTICIPANTS` simulated participants per task (the ``rational``
-human, participant parameters varied per session, ``learner none``) with `record_dataset`, then
-evaluates ``map`` and ``none`` closed-loop on those participants (same seeds: paired).
+`run_scientific_check` records `PARTICIPANTS` simulated participants per task (the `HUMAN`
+``corl2017`` human, fitted to the study's condition-A participants by ``phri calibrate``,
+participant parameters varied per session, ``learner none``, the study robot's ``corl2017``
+profile) with `record_dataset`, then evaluates ``map`` and ``none`` closed-loop on those
+participants (same seeds: paired).
 
 **Effect size and criterion.** Participants differ in scale by orders of magnitude (one pushes
 for 10 s, another for 1 s), so the effect is measured per participant as the ratio
@@ -15,10 +17,12 @@ r_i = (none_i + δ) / (map_i + δ), δ = `RESOLUTION[metric]` (one interaction s
 participant who never corrects under ``map`` gives a finite ratio). The effect size is the
 geometric mean ratio exp(mean ln r_i) with its 95 % CI from the t distribution of ln r_i (a
 paired t-test on the log scale). A task × metric passes when that CI lies above 1: ``map`` lower
-than ``none``. This is the study's claim (a direction, not a size: the simulated human is not
-calibrated to the study's participants). On the log scale one participant whom learning did not
-help weighs as much as one it helped, instead of outweighing ten (as a difference of means or a
-Wilcoxon test on differences does: both sat on a knife edge at n = 10 for table regret).
+than ``none``. This is the study's claim (a direction; the sizes are printed next to the study's
+means, `STUDY_MEANS`). On the log scale one participant whom learning did not help weighs as
+much as one it helped, instead of outweighing ten (as a difference of means or a Wilcoxon test
+on differences does: both sat on a knife edge at n = 10 for table regret). The check also fails
+when ``map`` does not move the task weight toward θ*: the mean final weight over the
+participants must reach `LEARNED_FRACTION` of θ*_task.
 
 Reported next to it, for reading: the ratio of means none/map (the study's form) with its paired
 bootstrap BCa 95 % CI, the pairs ``map`` won, and the paired t and Wilcoxon p-values.
@@ -37,13 +41,17 @@ from typing import Any, Final
 import numpy as np
 from scipy import stats
 
-from phri_data.evaluators.reference import STUDY_CITATION, STUDY_RATIOS
+from phri_data.evaluators.reference import STUDY_CITATION, STUDY_MEANS, STUDY_RATIOS
 from phri_data.evaluators.statistics import CONFIDENCE, paired_ratio_ci, paired_test
 
 TASKS: Final = ("cup", "table", "laptop")
 METRICS: Final = ("effort_l2_Nm", "interaction_time_s", "regret")
 PARTICIPANTS: Final = 10
 SEED: Final = 0
+HUMAN: Final = "corl2017"
+"""The simulated human: the rational human fitted to the CoRL 2017 condition-A participants."""
+LEARNED_FRACTION: Final = 0.5
+"""``map`` must learn at least this fraction of θ*_task on average (mean final weight)."""
 
 RESOLUTION: Final[Mapping[str, float]] = {
     "effort_l2_Nm": 1.0,
@@ -94,6 +102,11 @@ class LearnedWeight:
     mean_final: float
     n: int
 
+    @property
+    def passed(self) -> bool:
+        """The mean final weight reaches `LEARNED_FRACTION` of θ*."""
+        return self.mean_final >= LEARNED_FRACTION * self.theta_star
+
 
 @dataclass(frozen=True)
 class ScientificCheck:
@@ -106,11 +119,16 @@ class ScientificCheck:
     participants: int = PARTICIPANTS
     seed: int = SEED
     learned: tuple[LearnedWeight, ...] = ()
+    human: str = HUMAN
 
     @property
     def passed(self) -> bool:
-        """Every task × metric check passed."""
-        return bool(self.checks) and all(c.passed for c in self.checks)
+        """Every task × metric check and every learned-weight check passed."""
+        return (
+            bool(self.checks)
+            and all(c.passed for c in self.checks)
+            and all(w.passed for w in self.learned)
+        )
 
     @property
     def weakest(self) -> MetricCheck | None:
@@ -119,29 +137,36 @@ class ScientificCheck:
             self.checks, key=lambda c: -math.inf if c.gm_ci is None else c.gm_ci[0], default=None
         )
 
-    def failures(self) -> list[MetricCheck]:
+    def failures(self) -> list[MetricCheck | LearnedWeight]:
         """The checks that did not pass."""
-        return [c for c in self.checks if not c.passed]
+        failed: list[MetricCheck | LearnedWeight] = [c for c in self.checks if not c.passed]
+        return failed + [w for w in self.learned if not w.passed]
 
     def text(self) -> str:
         """Markdown: effect sizes with CIs per task × metric, the study's ratio, the verdict."""
         lines = [
             f"# Scientific check: map vs none, closed-loop ({STUDY_CITATION})",
             "",
-            f"{self.participants} simulated participants per task (rational, varied, seed "
-            f"{self.seed}), paired. Effect size: geometric mean over participants of "
-            "(none + δ)/(map + δ) with its 95 % CI; pass = CI above 1. Also shown: the ratio "
-            "of means none/map (the study's form) with its paired bootstrap 95 % CI, the "
-            "pairs map won, and paired t / Wilcoxon p.",
+            f"{self.participants} simulated participants per task ({self.human}, varied, seed "
+            f"{self.seed}; study profile), paired. Effect size: geometric mean over "
+            "participants of (none + δ)/(map + δ) with its 95 % CI; pass = CI above 1. Also "
+            "shown: the study's means in brackets, the ratio of means none/map (the study's "
+            "form) with its paired bootstrap 95 % CI, the pairs map won, and paired t / "
+            "Wilcoxon p.",
             "",
-            "| task | metric | n | mean none | mean map | geo. ratio [95 % CI] "
+            "| task | metric | n | mean none (study) | mean map (study) | geo. ratio [95 % CI] "
             "| ratio of means [95 % CI] | study | map won | p(t) | p(W) | pass |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for c in self.checks:
             study = STUDY_RATIOS.get(c.task, {}).get(c.metric)
+            means = STUDY_MEANS.get(c.task, {})
+            s_none = means.get("none", {}).get(c.metric)
+            s_map = means.get("map", {}).get(c.metric)
             lines.append(
-                f"| {c.task} | {c.metric} | {c.n_pairs} | {c.mean_none:.4g} | {c.mean_map:.4g} "
+                f"| {c.task} | {c.metric} | {c.n_pairs} "
+                f"| {c.mean_none:.4g} ({_fmt(s_none, '.4g')}) "
+                f"| {c.mean_map:.4g} ({_fmt(s_map, '.4g')}) "
                 f"| {_with_ci(c.gm_ratio, c.gm_ci)} | {_with_ci(c.ratio, c.ratio_ci)} "
                 f"| {_fmt(study, '.2g')} | {c.wins}/{c.n_pairs} | {_fmt(c.t_p, '.2g')} "
                 f"| {_fmt(c.wilcoxon_p, '.2g')} | {'yes' if c.passed else 'NO'} |"
@@ -153,15 +178,15 @@ class ScientificCheck:
         if self.learned:
             lines += [
                 "",
-                "Weights map learned (mean final task weight over the participants; reported, "
-                "not checked):",
+                "Weights map learned (mean final task weight over the participants; pass: at "
+                f"least {LEARNED_FRACTION:g} θ*):",
                 "",
-                "| task | θ* | learned | learned / θ* |",
-                "|---|---|---|---|",
+                "| task | θ* | learned | learned / θ* | pass |",
+                "|---|---|---|---|---|",
             ]
             lines += [
                 f"| {w.task} | {w.theta_star:g} | {w.mean_final:.3g} | "
-                f"{w.mean_final / w.theta_star:.2f} |"
+                f"{w.mean_final / w.theta_star:.2f} | {'yes' if w.passed else 'NO'} |"
                 for w in self.learned
             ]
         lines += ["", f"verdict: {'PASS' if self.passed else 'FAIL'}"]
@@ -188,7 +213,7 @@ def run_scientific_check(
     root = Path(work_dir)
     dataset_dir, eval_dir = root / "dataset", root / "evaluation"
     configs = [
-        RecordConfig(task=t, learner="none", human="rational", sessions=participants, seed=seed)
+        RecordConfig(task=t, learner="none", human=HUMAN, sessions=participants, seed=seed)
         for t in tasks
     ]
     record_dataset(configs, dataset_dir, jobs=jobs, name="scientific-check")

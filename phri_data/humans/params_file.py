@@ -24,6 +24,9 @@ from typing import Any, Final
 from phri_data.errors import ConfigError, PhriDataError
 
 FILE_FORMAT: Final = "phri-data human parameters 1"
+TWINS_FORMAT: Final = "phri-data twins 1"
+"""A ``twins.json``: ``{"format", "model", "twins": {participant: relative path of its file}}``
+(``phri calibrate --per-participant``)."""
 
 
 @dataclass(frozen=True)
@@ -59,8 +62,11 @@ def read_human_params(path: str | os.PathLike[str]) -> HumanParamsFile:
     return parse_human_params_doc(doc, str(p))
 
 
-def parse_human_params_doc(doc: Any, where: str) -> HumanParamsFile:
-    """Validate a decoded file (see `read_human_params`); `where` names it in errors."""
+def parse_human_params_doc(doc: Any, where: str, *, check_model: bool = True) -> HumanParamsFile:
+    """Validate a decoded file (see `read_human_params`); `where` names it in errors.
+
+    ``check_model``: also build the model with the values (the registry must be filled; the
+    shipped presets are read while it is being filled, and check their values themselves)."""
     if not isinstance(doc, dict):
         raise ConfigError(f"{where}: expected a JSON object, got {type(doc).__name__}")
     if doc.get("format") != FILE_FORMAT:
@@ -85,6 +91,8 @@ def parse_human_params_doc(doc: Any, where: str) -> HumanParamsFile:
     calibration = doc.get("calibration", {})
     if not isinstance(calibration, dict):
         raise ConfigError(f"{where}: field 'calibration' must be an object, got {calibration!r}")
+    if not check_model:
+        return HumanParamsFile(model=model, params=values, calibration=calibration)
     from phri_data.humans.base import HUMANS
 
     try:
@@ -92,3 +100,25 @@ def parse_human_params_doc(doc: Any, where: str) -> HumanParamsFile:
     except PhriDataError as err:
         raise ConfigError(f"{where}: {err}") from None
     return HumanParamsFile(model=model, params=values, calibration=calibration)
+
+
+def read_twins(path: str | Path) -> dict[str, HumanParamsFile]:
+    """The twins of a ``twins.json`` by participant; ConfigError naming the file and field."""
+    index = Path(path)
+    try:
+        doc = json.loads(index.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"--twins {index}: no such file") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ConfigError(f"--twins {index}: not a readable JSON file: {err}") from None
+    if not isinstance(doc, dict) or doc.get("format") != TWINS_FORMAT:
+        raise ConfigError(f"{index}: field 'format' is not {TWINS_FORMAT!r}")
+    entries = doc.get("twins")
+    if not isinstance(entries, dict) or not entries:
+        raise ConfigError(f"{index}: field 'twins' must be a non-empty object")
+    out = {}
+    for person, rel in entries.items():
+        if not isinstance(rel, str) or Path(rel).is_absolute() or ".." in Path(rel).parts:
+            raise ConfigError(f"{index}: field 'twins.{person}' = {rel!r} is not a relative path")
+        out[str(person)] = read_human_params(index.parent / rel)
+    return out

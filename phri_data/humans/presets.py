@@ -14,15 +14,22 @@ All presets are `RationalHuman` with different `HumanParams`; each differs from 
   max_push_s=0.5 s, refractory_s=1.5 s, fatigue_rate=0.1 — reacts late, pushes weakly and briefly.
 - ``novice``: reaction_delay_s=0.35 s, pos_threshold_m=0.08 m, rot_threshold_rad=0.5 rad,
   force_noise_N=5 N, torque_noise_Nm=0.5 N·m, beta=5, ramp_s=0.1 s — slow, noisy and late.
+- ``corl2017``: fitted by ``phri calibrate`` to the CoRL 2017 participants (condition A, cup,
+  table and laptop; learner none under the ``corl2017`` profile). Its values are the file
+  ``phri_data/humans/calibrated/corl2017.json``, whose ``calibration`` section records the
+  sessions fitted, the loss, every real-vs-simulated distance and the package versions.
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
+from importlib.resources import files
 from typing import Final
 
 from phri_data.errors import HumanModelError
 from phri_data.humans.params import HumanParams
+from phri_data.humans.params_file import HumanParamsFile, parse_human_params_doc
 from phri_data.humans.rational import RationalHuman
 
 RATIONAL: Final = HumanParams()
@@ -61,6 +68,21 @@ NOVICE: Final = RATIONAL.replace(
     ramp_s=0.1,
 )
 
+
+def calibrated_file(name: str) -> HumanParamsFile:
+    """The shipped human-parameter file of calibrated preset `name`
+    (``phri_data/humans/calibrated/<name>.json``)."""
+    resource = files("phri_data.humans") / "calibrated" / f"{name}.json"
+    doc = parse_human_params_doc(
+        json.loads(resource.read_text(encoding="utf-8")), str(resource), check_model=False
+    )
+    if doc.model != "rational":
+        raise HumanModelError(f"{resource}: model {doc.model!r}; calibrated presets are rational")
+    return doc
+
+
+CORL2017: Final = RATIONAL.replace(**calibrated_file("corl2017").params)
+
 PRESETS: Final[tuple[tuple[str, HumanParams], ...]] = (
     ("rational", RATIONAL),
     ("oracle", ORACLE),
@@ -69,6 +91,7 @@ PRESETS: Final[tuple[tuple[str, HumanParams], ...]] = (
     ("mistake", MISTAKE),
     ("lazy", LAZY),
     ("novice", NOVICE),
+    ("corl2017", CORL2017),
 )
 
 
@@ -99,5 +122,6 @@ HUMAN_SUMMARIES: Final = {
     "mistake": "a quarter of its corrections push away from its path",
     "lazy": "reacts late to large deviations only, weak and short pushes",
     "novice": "slow (0.35 s delay), noisy and late",
+    "corl2017": "rational fitted to the CoRL 2017 participants (phri calibrate, condition A)",
 }
 """One line per preset, for `phri list humans`."""

@@ -142,8 +142,20 @@ class StudyPlanner:
     def plan(self, theta: Array, warm: Trajectory | None = None) -> Trajectory:
         """The plan under θ (F,), warm-started from the previous upsampled plan `warm` (then
         within ``trust_box_rad`` of it, see the module docstring)."""
-        init = None if warm is None else coarse_waypoints(warm, self.n_coarse)
-        optimizer = self._cold if warm is None else self._warm
+        if warm is None:
+            key = (self.task, self.n_coarse, self.step_s, tuple(np.asarray(theta, dtype=float)))
+            memo = _COLD_PLANS.get(key)
+            if memo is None:
+                memo = _read_only(self._optimise(theta, None, self._cold))
+                if len(_COLD_PLANS) >= COLD_PLAN_MEMO_SIZE:
+                    _COLD_PLANS.pop(next(iter(_COLD_PLANS)))
+                _COLD_PLANS[key] = memo
+            return memo
+        return self._optimise(theta, coarse_waypoints(warm, self.n_coarse), self._warm)
+
+    def _optimise(
+        self, theta: Array, init: Array | None, optimizer: TrajectoryOptimizer
+    ) -> Trajectory:
         coarse = optimizer.plan(
             np.asarray(theta, dtype=np.float64),
             self.task.start_q_rad,
@@ -152,3 +164,16 @@ class StudyPlanner:
             init,
         )
         return upsample(np.asarray(coarse, dtype=np.float64), self.task.duration_s, self.step_s)
+
+
+COLD_PLAN_MEMO_SIZE: Final = 256
+_COLD_PLANS: dict[tuple[object, ...], Trajectory] = {}
+"""Plans without a warm start, memoised per process by (task, waypoints, step, θ): such a plan
+depends on nothing else, and every simulated session of a task plans the same θ0 and θ* plans
+(under half the time of a session). Entries are read-only; the oldest goes first when full."""
+
+
+def _read_only(plan: Trajectory) -> Trajectory:
+    plan.waypoints_rad.setflags(write=False)
+    plan.t_s.setflags(write=False)
+    return plan

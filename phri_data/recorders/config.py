@@ -73,7 +73,8 @@ class RecordConfig:
     vary_participants: bool = True
     human_overrides: dict[str, float] = field(default_factory=dict)
     learner_params: dict[str, str] = field(default_factory=dict)
-    profile: str = "dense"
+    profile: str = ""
+    """Learner profile; "" = the task's study robot's (`simulation_profile`)."""
 
     def __post_init__(self) -> None:
         check_count("sessions", self.sessions, 1, MAX_SESSIONS)
@@ -85,13 +86,17 @@ class RecordConfig:
                 raise ConfigError(f"--human-param {key}={value}: value must be finite")
         from phri_data.learners.profiles import PROFILES
 
-        if self.profile not in PROFILES.names():
+        if self.profile and self.profile not in PROFILES.names():
             valid = ", ".join(PROFILES.names())
             raise ConfigError(f"--profile {self.profile!r}: choose one of {valid}")
 
     def session_configs(self) -> list[SessionConfig]:
         """One SessionConfig per session, in recording order."""
+        from phri_data.learners.profiles import simulation_profile
+        from phri_data.tasks import TASKS
+
         overrides = tuple(sorted(self.human_overrides.items()))
+        profile = self.profile or simulation_profile(TASKS.get(self.task))
         return [
             SessionConfig(
                 session_id=session_id(self.task, self.learner, self.human, self.seed, i),
@@ -104,7 +109,7 @@ class RecordConfig:
                 vary_participants=self.vary_participants,
                 human_overrides=overrides,
                 learner_params=tuple(sorted(self.learner_params.items())),
-                profile=self.profile,
+                profile=profile,
             )
             for i in range(self.sessions)
         ]

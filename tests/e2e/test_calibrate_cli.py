@@ -206,3 +206,129 @@ def test_record_bad_human_params_file(
     )
     assert r.code == 2 and message in r.err and str(path) in r.err, r.err
     assert len(r.err.strip().splitlines()) == 1
+
+
+@pytest.fixture(scope="module")
+def twins(calibrated: Path, corl_small: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("twins") / "out"
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "phri_data.cli.main",
+            "calibrate",
+            str(corl_small),
+            *SMALL,
+            "--budget",
+            "4",
+            "--per-participant",
+            "--start",
+            str(calibrated / "human_params.json"),
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.count(": loss ") == 3
+    return out / "twins.json"
+
+
+def test_closed_loop_on_real_sessions_with_their_twins(
+    twins: Path, corl_small: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "ev"
+    r = run_cli(
+        capsys,
+        "evaluate",
+        str(corl_small),
+        "--learners",
+        "none,map",
+        "--mode",
+        "closed-loop",
+        "--twins",
+        str(twins),
+        "--out",
+        str(out),
+        "--jobs",
+        "2",
+        "--quiet",
+    )
+    assert r.code == 0, r.err
+    import pyarrow.parquet as pq
+
+    rows = pq.read_table(out / "metrics.parquet").to_pylist()
+    assert len(rows) == 24 * 2 and all(row["status"] == "ok" for row in rows)
+    assert all(row["effort_l2_Nm"] is not None for row in rows)
+    report = (out / "report.md").read_text()
+    assert "## Real sessions and their twins" in report
+    section = report.split("## Real sessions and their twins")[1]
+    lines = [ln for ln in section.splitlines() if ln.startswith("| corl2017-p0")]
+    assert len(lines) == 24  # every session once, with its recorded learner
+
+
+def test_twins_bad_input(
+    twins: Path, corl_small: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    r = run_cli(
+        capsys,
+        "evaluate",
+        str(corl_small),
+        "--mode",
+        "replay",
+        "--twins",
+        str(twins),
+        "--out",
+        str(tmp_path / "a"),
+    )
+    assert r.code == 2 and "--twins applies to --mode closed-loop only" in r.err
+    doc = json.loads(twins.read_text())
+    del doc["twins"]["corl2017-p02"]
+    partial = tmp_path / "partial.json"
+    partial.write_text(json.dumps(doc))
+    import shutil
+
+    shutil.copytree(twins.parent / "twins", tmp_path / "twins")
+    r = run_cli(
+        capsys,
+        "evaluate",
+        str(corl_small),
+        "--mode",
+        "closed-loop",
+        "--twins",
+        str(partial),
+        "--out",
+        str(tmp_path / "b"),
+    )
+    assert r.code == 2 and "no twin of participant 'corl2017-p02'" in r.err, r.err
+    r = run_cli(
+        capsys, "evaluate", str(corl_small), "--mode", "closed-loop", "--out", str(tmp_path / "c")
+    )
+    assert r.code == 2 and len(r.err.strip().splitlines()) == 1
+
+
+def test_check_a_parameter_file_on_a_study(
+    calibrated: Path, corl_small: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "check"
+    r = run_cli(
+        capsys,
+        "calibrate",
+        str(corl_small),
+        "--human-params",
+        str(calibrated / "human_params.json"),
+        "--tasks",
+        "cup",
+        "--participants",
+        "2",
+        "--out",
+        str(out),
+        "--quiet",
+    )
+    assert r.code == 0, r.err
+    text = (out / "report.md").read_text()
+    assert text.startswith("# Check of") and "| cup | effort_l2_Nm | A/B |" in text
+    assert "cup" in r.out and "A/B" in r.out

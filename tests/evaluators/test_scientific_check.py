@@ -1,10 +1,12 @@
 """Scientific check: the direction of the CoRL 2017 objective results in simulation.
 
-10 simulated participants per task (rational, varied), closed-loop, map vs none on cup, table
-and laptop: on every task, effort, interaction time and regret must be lower with map, i.e. the
-95 % CI of the geometric mean ratio none/map lies above 1. The effect sizes are printed next to
-the study's (Bajcsy et al., CoRL 2017: effort 2.7 / 3.0 / 4.8, interaction time 2.3 / 2.2 /
-4.5); run with ``-s`` to see them. `benchmarks/scientific_check.py` runs it over 5 seed blocks.
+10 simulated participants per task (the calibrated corl2017 human, varied; the study robot's
+profile), closed-loop, map vs none on cup, table and laptop: on every task, effort, interaction
+time and regret must be lower with map, i.e. the 95 % CI of the geometric mean ratio none/map
+lies above 1, and map's mean final task weight must reach half of θ*. The effect sizes are
+printed next to the study's (Bajcsy et al., CoRL 2017: effort 2.7 / 3.0 / 4.8, interaction time
+2.3 / 2.2 / 4.5); run with ``-s`` to see them. `benchmarks/scientific_check.py` runs it over 5
+seed blocks.
 """
 
 from __future__ import annotations
@@ -36,8 +38,9 @@ def test_map_beats_none_on_effort_interaction_time_and_regret(tmp_path: Path) ->
         assert c.ratio_ci is not None and c.ratio_ci[0] <= c.ratio <= c.ratio_ci[1]
     learned = [(w.task, w.theta_star, w.n) for w in check.learned]
     assert learned == [("cup", 1.0, 10), ("table", 1.0, 10), ("laptop", 10.0, 10)]
-    assert all(0.0 <= w.mean_final <= w.theta_star for w in check.learned)
-    assert "| cup | 1 | " in check.text()
+    assert all(0.5 * w.theta_star <= w.mean_final <= w.theta_star for w in check.learned)
+    assert "| cup | 1 | " in check.text() and "corl2017" in check.text()
+    assert "(168.8)" in check.text()  # the study's mean effort without learning, cup
     report = (check.evaluation_dir / "report.md").read_text()
     assert "Comparison with Bajcsy et al., CoRL 2017" in report
     assert (tmp_path / "scientific_check.md").read_text() == check.text()
@@ -80,3 +83,16 @@ def test_no_effect_fails() -> None:
     check = check_metric(_rows("cup", none, learned), "cup", "regret")
     assert not check.passed
     assert check.gm_ci is not None and check.gm_ci[0] < 1.0 < check.gm_ci[1]
+
+
+def test_a_weight_that_map_did_not_learn_fails_the_check(tmp_path: Path) -> None:
+    from phri_data.evaluators.scientific_check import LearnedWeight, MetricCheck, ScientificCheck
+
+    ok = MetricCheck(
+        "cup", "effort_l2_Nm", 10, 5.0, 1.0, 4.0, (2.0, 6.0), 5.0, (3.0, 7.0), 10, 0.01, 0.01
+    )
+    learned = (LearnedWeight("cup", 1.0, 0.9, 10), LearnedWeight("laptop", 10.0, 4.0, 10))
+    check = ScientificCheck((ok,), tmp_path, tmp_path, learned=learned)
+    assert not check.passed and check.failures() == [learned[1]]
+    assert "| laptop | 10 | 4 | 0.40 | NO |" in check.text()
+    assert ScientificCheck((ok,), tmp_path, tmp_path, learned=learned[:1]).passed

@@ -44,6 +44,7 @@ __all__ = [
     "StudyIndexRule",
     "default_profile",
     "deform_rest_of_plan",
+    "simulation_profile",
     "study_index_deformation",
 ]
 
@@ -53,9 +54,18 @@ PROFILES.register("corl2017", Corl2017Profile())
 PROFILES.register("hri2018", Hri2018Profile())
 
 DEFAULT_PROFILE: Final = "dense"
-"""The profile of simulated sessions and of sessions from an unknown source."""
+"""The profile of simulated sessions of tasks no study defines, and of sessions from an unknown
+source."""
 PROFILE_OF_SOURCE: Final = {"iact-corl2017": "corl2017", "iact-hri2018": "hri2018"}
 """Default profile of an imported session, by its sessions.parquet ``source`` (importer)."""
+
+
+def simulation_profile(task: object) -> str:
+    """The profile a simulated session of `task` runs under unless one is chosen: its study
+    robot's (the task's ``study``: ``corl2017`` for cup, table, laptop and human, ``hri2018``
+    for cup-table and hri-table), `DEFAULT_PROFILE` for the other tasks."""
+    study = getattr(task, "study", None)
+    return study if isinstance(study, str) and study in PROFILES.names() else DEFAULT_PROFILE
 
 
 def default_profile(source: str | None) -> str:
