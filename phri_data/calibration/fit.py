@@ -43,9 +43,13 @@ from phri_data.errors import ConfigError
 
 SIGMA0: Final = 0.3
 """Initial CMA-ES step size in unit coordinates: a third of every range."""
+START_SIGMA0: Final = 0.15
+"""Initial step from a given start (`--start`): half of `SIGMA0`, around a good guess."""
 MIN_GENERATIONS: Final = 2
 """A budget must allow this many generations: one gives CMA-ES nothing to adapt."""
 MAX_PARTICIPANTS: Final = 1000
+MAX_BUDGET: Final = 100_000
+"""Most evaluations of one fit: about three days at 30 sessions an evaluation on 2 cores."""
 JOURNAL_FORMAT: Final = "phri-data calibration journal 1"
 
 ProgressCallback = Callable[[int, int], None]
@@ -112,9 +116,12 @@ class CalibrationResult:
 
 
 def calibrate(
-    request: CalibrationRequest, progress: ProgressCallback | None = None
+    request: CalibrationRequest,
+    progress: ProgressCallback | None = None,
+    start: dict[str, float] | None = None,
 ) -> CalibrationResult:
     """Fit (module docstring); writes ``out/journal.jsonl`` as it goes, returns the result.
+    ``start``: values to start from (e.g. an earlier fit), with step `START_SIGMA0`.
 
     The caller writes the parameter file and report (`phri_data.calibration.report`)."""
     from phri_data.datasets.executors import make_executor
@@ -139,10 +146,23 @@ def calibrate(
     popsize = population_size(request, len(space))
     real_by_task = {t: [s.metrics for s in real if s.task == t] for t in tasks}
     spec = journal_spec(request, real, space, population, popsize)
+    if start is not None:
+        spec["start"] = {r.name: start[r.name] for r in space}
     request.out.mkdir(parents=True, exist_ok=True)
     journal = Journal.open(request.out / JOURNAL_NAME, spec, fresh=request.overwrite)
     resumed = len(journal.entries)
-    values = run_cma(space, population, real_by_task, journal, popsize, request, executor, progress)
+    values = run_cma(
+        space,
+        population,
+        real_by_task,
+        journal,
+        popsize,
+        request,
+        executor,
+        progress,
+        start=start,
+        sigma0=SIGMA0 if start is None else START_SIGMA0,
+    )
     simulated = list(executor.map_ordered(simulate, population.jobs(values)))
     sim_by_task = sessions_by_task(tasks, population.participants, simulated)
     distances = task_distances(real_by_task, sim_by_task)
@@ -197,8 +217,9 @@ def run_cma(
     sigma0: float = SIGMA0,
 ) -> dict[str, float]:
     """CMA-ES over `space` for `request.budget` evaluations (whole generations), every one in
-    `journal`; starts at `start` (values; None: the centre of every range); returns the values
-    of the journal's best candidate."""
+    `journal`; starts at `start` (values, evaluated first so that the fit never ends worse
+    than it; None: the centre of every range); returns the values of the journal's best
+    candidate."""
     import cma
 
     x0 = (
@@ -221,6 +242,8 @@ def run_cma(
     generations = request.budget // popsize
     total = generations * popsize
     done = 0
+    if start is not None:
+        _evaluate([x0], space, population, real, journal, executor)
     for _ in range(generations):
         candidates = [np.asarray(x, dtype=np.float64) for x in es.ask()]
         losses = _evaluate(candidates, space, population, real, journal, executor)
@@ -271,8 +294,8 @@ def check_request(request: CalibrationRequest) -> None:
         raise ConfigError(
             f"--popsize must be 0 (auto) or between 2 and 1000, got {request.popsize}"
         )
-    if request.budget < 1:
-        raise ConfigError(f"--budget must be at least 1, got {request.budget}")
+    if not 1 <= request.budget <= MAX_BUDGET:
+        raise ConfigError(f"--budget must be between 1 and {MAX_BUDGET}, got {request.budget}")
     if not 0 <= request.seed <= 2**31 - 2:
         raise ConfigError(f"--seed must be between 0 and {2**31 - 2}, got {request.seed}")
     if request.profile is not None:

@@ -24,6 +24,10 @@ from phri_data.errors import ConfigError
 Array = NDArray[np.float64]
 
 
+MIN_FITTED: Final = 2
+"""CMA-ES (pycma) does not run on a single parameter."""
+
+
 @dataclass(frozen=True)
 class FitRange:
     """One fitted `HumanParams` field: name, range [low, high] (its unit) and scale."""
@@ -57,6 +61,7 @@ FIT_RANGES: Final = (
     FitRange("stiffness_N_m", 30.0, 400.0, log=True),
     FitRange("max_force_N", 2.0, 40.0, log=True),
     FitRange("max_torque_Nm", 0.3, 4.0, log=True),
+    FitRange("integral_gain_1_s", 0.0, 5.0, log=False),
     FitRange("force_noise_N", 0.1, 5.0, log=True),
     FitRange("beta", 1.0, 100.0, log=True),
     FitRange("fatigue_rate", 0.0, 0.8, log=False),
@@ -64,9 +69,9 @@ FIT_RANGES: Final = (
     FitRange("participant_spread", 0.0, 1.5, log=False),
 )
 """The default fit: reaction delay, thresholds, push and pause lengths, stiffness, force and
-torque limits, noise, rationality (β), fatigue (weaker pushes, later onsets) and the spread of
-participants. The first fit on the CoRL 2017 logs ran into the upper ends of the delay (0.5 s)
-and fatigue (0.5) ranges, hence 0.8."""
+torque limits, the integral part of a push, noise, rationality (β), fatigue (weaker pushes,
+later onsets) and the spread of participants. The first fit on the CoRL 2017 logs ran into the
+upper ends of the delay (0.5 s) and fatigue (0.5) ranges, hence 0.8."""
 
 
 def fit_space(
@@ -90,6 +95,11 @@ def fit_space(
         )
     if len(set(chosen)) != len(chosen):
         raise ConfigError(f"--fit names a parameter twice: {', '.join(chosen)}")
+    if len(chosen) < MIN_FITTED:
+        raise ConfigError(
+            f"--fit {','.join(chosen)}: CMA-ES needs at least {MIN_FITTED} parameters "
+            "(cma does not run in one dimension)"
+        )
     return tuple(table[n] for n in chosen)
 
 

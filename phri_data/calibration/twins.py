@@ -3,7 +3,7 @@
 Each participant of the fitted condition gets its own fit (`run_cma`) on that participant's
 sessions only (CoRL 2017: 2 attempts of each of the fitted tasks). A twin is one person, so its
 ``participant_spread`` is 0 (not fitted): its simulated sessions differ only in their noise
-draws. It starts from ``start`` (e.g. the population fit's values) with step `TWIN_SIGMA0`, or
+draws. It starts from ``start`` (e.g. the population fit's values) with step `START_SIGMA0`, or
 from the centre of every range with `SIGMA0` when there is none. Every twin has its own journal
 (``twins/<participant>/journal.jsonl``) and its parameter file (``twins/<participant>.json``) is
 written as soon as its fit ends, so a killed run keeps every finished twin and resumes the one
@@ -23,6 +23,7 @@ from typing import Any, Final
 
 from phri_data.calibration.fit import (
     SIGMA0,
+    START_SIGMA0,
     CalibrationRequest,
     Population,
     ProgressCallback,
@@ -42,8 +43,6 @@ from phri_data.errors import ConfigError
 from phri_data.humans.params_file import TWINS_FORMAT, HumanParamsFile
 
 TWINS_INDEX: Final = "twins.json"
-TWIN_SIGMA0: Final = 0.15
-"""Initial step from a given start: half the population fit's, around a good guess."""
 FIXED: Final = (("participant_spread", 0.0),)
 """A twin is one person: no spread of participants around it."""
 
@@ -114,7 +113,7 @@ def calibrate_twins(
             executor,
             step,
             start=start,
-            sigma0=SIGMA0 if start is None else TWIN_SIGMA0,
+            sigma0=SIGMA0 if start is None else START_SIGMA0,
         )
         rows = list(executor.map_ordered(simulate, population.jobs(values)))
         sim = sessions_by_task(tasks, population.participants, rows)

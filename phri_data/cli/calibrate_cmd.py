@@ -13,10 +13,6 @@ from phri_data.errors import ConfigError
 if TYPE_CHECKING:
     from phri_data.calibration.fit import CalibrationRequest
 
-TWIN_PARTICIPANTS = 4
-"""Simulated sessions per task of a twin (the study has 2 attempts per task and person)."""
-TWIN_BUDGET = 88
-"""Evaluations per twin: 8 generations of 11."""
 
 HELP = """Fit a simulated human's parameters to the real participants of an imported study.
 
@@ -29,6 +25,8 @@ Example:
   phri calibrate runs/corl2017 --condition A --tasks cup,table,laptop --jobs 2 --out runs/cal
 
   phri record --task cup --learner map --human-params runs/cal/human_params.json --out runs/cup
+
+  phri calibrate runs/corl2017 --per-participant --start runs/cal/human_params.json --participants 4 --budget 88 --jobs 2 --out runs/twins
 """  # noqa: E501
 
 
@@ -43,17 +41,17 @@ def calibrate(
         "", help="Comma-separated tasks to fit, e.g. cup,table,laptop (default: every task)."
     ),
     fit: str = typer.Option(
-        "", help="Comma-separated parameters to fit (default: all 13 of the fit ranges)."
+        "", help="Comma-separated parameters to fit (default: all 14 of the fit ranges)."
     ),
     participants: int = typer.Option(
-        0,
-        help="Simulated participants per task (per twin: sessions per task), 1 ≤ P ≤ 1000; "
-        "0: 10, or 4 per twin.",
+        10,
+        help="Simulated participants per task, 1 ≤ P ≤ 1000 (per twin: its sessions per task; "
+        "4 is plenty).",
     ),
     budget: int = typer.Option(
-        0,
-        help="Candidate evaluations (whole CMA-ES generations, at least two; per twin with "
-        "--per-participant); 0: 330, or 88 per twin.",
+        330,
+        help="Candidate evaluations (whole CMA-ES generations, at least two), ≤ 100,000; per "
+        "twin with --per-participant (88 is plenty from a --start).",
     ),
     per_participant: bool = typer.Option(
         False,
@@ -62,10 +60,16 @@ def calibrate(
         "closed-loop --twins OUT/twins.json`.",
     ),
     start: Path | None = typer.Option(
-        None, help="--per-participant: start every twin from this human-parameter file."
+        None,
+        help="Start from this human-parameter file (e.g. an earlier fit) with half the step; "
+        "with --per-participant, every twin.",
     ),
-    popsize: int = typer.Option(0, help="Candidates per generation (0: CMA-ES's default)."),
-    seed: int = typer.Option(0, help="Seed of the simulated participants and of CMA-ES."),
+    popsize: int = typer.Option(
+        0, help="Candidates per generation, 2 ≤ N ≤ 1000 (0: CMA-ES's default, 11)."
+    ),
+    seed: int = typer.Option(
+        0, help="Seed of the simulated participants and of CMA-ES, 0 ≤ S ≤ 2**31 - 2."
+    ),
     profile: str = typer.Option(
         "", help="Learner profile of the simulated robot (default: the study's own)."
     ),
@@ -97,8 +101,8 @@ def calibrate(
         condition=condition,
         tasks=_names(tasks),
         fit=_names(fit),
-        participants=participants or (TWIN_PARTICIPANTS if per_participant else 10),
-        budget=budget or (TWIN_BUDGET if per_participant else 330),
+        participants=participants,
+        budget=budget,
         popsize=popsize,
         seed=seed,
         profile=profile or None,
@@ -109,11 +113,12 @@ def calibrate(
     if human_params is not None:
         _check_file(request, human_params, human, quiet)
         return
+    begin = None if start is None else _start_values(start)
     if per_participant:
-        _fit_twins(request, start, quiet)
+        _fit_twins(request, begin, quiet)
         return
     with progress_bar(f"calibrating {human}", enabled=not quiet) as callback:
-        result = run_fit(request, progress=callback)
+        result = run_fit(request, progress=callback, start=begin)
     write_outputs(result, out)
     if result.resumed:
         typer.echo(f"resumed: {result.resumed} evaluations were in {out / JOURNAL_NAME}")
@@ -133,18 +138,21 @@ def calibrate(
     typer.echo(f"wrote {out / 'human_params.json'} and {out / 'report.md'}")
 
 
-def _fit_twins(request: CalibrationRequest, start: Path | None, quiet: bool) -> None:
-    from phri_data.calibration.report import write_twins_report
-    from phri_data.calibration.twins import TWINS_INDEX, calibrate_twins
-    from phri_data.cli.progress import progress_bar
+def _start_values(path: Path) -> dict[str, float]:
+    """Every numeric parameter of the human of a human-parameter file."""
     from phri_data.humans.base import HUMANS
     from phri_data.humans.params_file import read_human_params
 
-    begin = None
-    if start is not None:
-        doc = read_human_params(start)
-        params = HUMANS.get(doc.model)(**doc.params).params.to_dict()
-        begin = {k: float(v) for k, v in params.items() if not isinstance(v, str)}
+    doc = read_human_params(path)
+    params = HUMANS.get(doc.model)(**doc.params).params.to_dict()
+    return {k: float(v) for k, v in params.items() if not isinstance(v, str)}
+
+
+def _fit_twins(request: CalibrationRequest, begin: dict[str, float] | None, quiet: bool) -> None:
+    from phri_data.calibration.report import write_twins_report
+    from phri_data.calibration.twins import TWINS_INDEX, calibrate_twins
+    from phri_data.cli.progress import progress_bar
+
     with progress_bar("fitting twins", enabled=not quiet) as callback:
         twins = calibrate_twins(request, begin, callback)
     report = write_twins_report(twins, request.out)

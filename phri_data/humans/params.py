@@ -40,7 +40,10 @@ class HumanParams:
       stiffness_N_m: 150 N/m; damping_N_s_m: 40 N·s/m; max_force_N: 40 N (norm bound). With
       the 0.2 s reaction delay, stiffer springs (e.g. 400 N/m) oscillate against the robot's
       impedance and turn corrections into sign-alternating pushes;
-      rot_stiffness_Nm_rad: 8 N·m/rad; rot_damping_Nm_s_rad: 0.3 N·m·s/rad; max_torque_Nm: 4 N·m.
+      rot_stiffness_Nm_rad: 8 N·m/rad; rot_damping_Nm_s_rad: 0.3 N·m·s/rad; max_torque_Nm: 4 N·m;
+      integral_gain_1_s: 0 /s — the spring also pulls with k_i × the displacement integrated
+      since the correction's onset (a proportional-integral push: harder the longer the robot
+      resists); 0 is a pure spring.
     Noise (added before the bound; a first-order low-pass process, stationary std below)
       force_noise_N: 2 N per axis; torque_noise_Nm: 0.2 N·m per axis; noise_corr_s: 0.05 s
       correlation time (0 = white at the physics rate).
@@ -81,6 +84,7 @@ class HumanParams:
     rot_stiffness_Nm_rad: float = 8.0
     rot_damping_Nm_s_rad: float = 0.3
     max_torque_Nm: float = 4.0
+    integral_gain_1_s: float = 0.0
     force_noise_N: float = 2.0
     torque_noise_Nm: float = 0.2
     noise_corr_s: float = 0.05
@@ -154,6 +158,7 @@ _RANGES: Final[tuple[tuple[str, float, float, bool, bool], ...]] = (
     ("rot_stiffness_Nm_rad", 0.0, 1e3, False, False),
     ("rot_damping_Nm_s_rad", 0.0, 1e2, False, False),
     ("max_torque_Nm", 0.0, 100.0, True, False),
+    ("integral_gain_1_s", 0.0, 100.0, False, False),
     ("force_noise_N", 0.0, 100.0, False, False),
     ("torque_noise_Nm", 0.0, 10.0, False, False),
     ("noise_corr_s", 0.0, 10.0, False, False),

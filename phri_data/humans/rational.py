@@ -24,8 +24,11 @@ Per physics sample t (inputs are the EE state observed at t - d, d = reaction_de
    by inverse CDF, a second decides the mistake: with probability mistake_prob the correction
    is a *mistake*: the spring pulls toward the mirrored target p - (target - p).
 4. Push, for every sample of the correction, toward the moving target s + τ_c:
-        F = σ g G K_p (p_pref(s+τ) - p) + g G D_p (v_pref(s+τ) - v) + n_F,   |F| ≤ F_max
-        τ = σ g G K_r rotvec(R_pref(s+τ) Rᵀ) + g G D_r (ω_pref(s+τ) - ω) + n_τ, |τ| ≤ τ_max
+        F = σ g G K_p (e_p + k_i ∫ e_p dt) + g G D_p (v_pref(s+τ) - v) + n_F,   |F| ≤ F_max
+        τ = σ g G K_r (e_r + k_i ∫ e_r dt) + g G D_r (ω_pref(s+τ) - ω) + n_τ, |τ| ≤ τ_max
+   with e_p = p_pref(s+τ) - p and e_r = rotvec(R_pref(s+τ) Rᵀ); the integral runs from the
+   correction's onset (k_i = integral_gain_1_s, 0 by default: a pure spring): a person who
+   meets resistance pushes harder the longer it lasts.
    (σ = -1 for a mistake, else +1; damping acts on the velocity relative to the moving target,
    i.e. it is -D v for a resting target). n is first-order low-pass Gaussian noise
    with stationary std force_noise_N / torque_noise_Nm and correlation time noise_corr_s. The
@@ -119,6 +122,7 @@ class RationalHuman:
         self._choice = (0.0, 0.0, 1.0)
         self._release_scale = 1.0
         self._noise_y = np.zeros(6)
+        self._integral = np.zeros(6)  # ∫ spring displacement dt since the last onset [m·s, rad·s]
 
     def reset(self, preferred: PreferredPath, rng: np.random.Generator) -> None:
         """Start a session on `preferred`; clears every state; `rng` drives all randomness."""
@@ -214,6 +218,8 @@ class RationalHuman:
         err = np.empty((n_c, 6))  # spring displacement [m, rad] toward the target
         np.subtract(r_p, p[sel], out=err[:, :3])
         err[:, 3:] = rotvec_between(r_q, q[sel])
+        if prm.integral_gain_1_s > 0.0:
+            err += prm.integral_gain_1_s * self._integrate(err, dt[sel], sel, changes, n)
         wr = (sign * gain) * (self._k6 * err) + gain * (
             self._d6 * (sampler.velocity_of(t_c, r_rows) - vw)
         )
@@ -340,6 +346,29 @@ class RationalHuman:
         out: F64 = (
             red_p / prm.pos_threshold_m + red_r / prm.rot_threshold_rad - prm.effort_weight * effort
         )
+        return out
+
+    def _integrate(
+        self,
+        err: F64,
+        dt: F64,
+        sel: slice | NDArray[np.intp],
+        changes: list[tuple[int, tuple[float, float, float]]],
+        n: int,
+    ) -> F64:
+        """∫ err dt (n_c, 6) over the contact samples, restarted at every onset of the block
+        (changes[1:]) and carried across blocks; see the module docstring, step 4."""
+        idx = np.arange(n)[sel]
+        onsets = np.array([i0 for i0, _ in changes[1:]], dtype=np.intp)
+        segment = np.searchsorted(onsets, idx, side="right")
+        raw = np.cumsum(err * dt[:, None], axis=0)
+        out = raw + self._integral
+        for s in range(1, int(segment.max(initial=0)) + 1):
+            rows = np.flatnonzero(segment == s)
+            if rows.size:  # restart at the onset: subtract what came before in this block
+                out[rows] = raw[rows] - (raw[rows[0] - 1] if rows[0] > 0 else 0.0)
+        if out.shape[0]:
+            self._integral = out[-1].copy()
         return out
 
     def _envelope(self, act: NDArray[np.bool_], dt: F64) -> F64:

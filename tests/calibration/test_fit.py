@@ -77,3 +77,5 @@ def test_requests_that_cannot_be_fitted_are_refused(corl_small: Path, tmp_path: 
 def test_a_human_without_the_fitted_parameters_is_refused() -> None:
     with pytest.raises(ConfigError, match="has no fittable parameter"):
         fit_space(None, {"model": "plug-in", "gain": 1.0})
+    with pytest.raises(ConfigError, match="at least 2 parameters"):
+        fit_space(["beta"], {"model": "rational", "beta": 20.0})

@@ -224,7 +224,7 @@ def test_learner_settings_reach_the_learner(
         "--learners",
         "map",
         "--learner-param",
-        "map.mu=0.01",
+        "map.mu=0.004",
     )
     assert base[0] == 0 and tuned[0] == 0, base[2] + tuned[2]
     a = pq.read_table(tmp_path / "a" / "metrics.parquet").to_pylist()

@@ -18,6 +18,7 @@ import contextlib
 import dataclasses
 import io
 import math
+import os
 import resource
 import signal
 import subprocess
@@ -67,6 +68,12 @@ SESSION_S = "2"
 """Simulated seconds of a legal `record` run: long enough for one correction on cup."""
 
 OBJECTIVE_TASK, COLLABORATIVE_TASK = "cup", "transport"
+SHARED_DATASETS = Path(
+    os.environ.get(
+        "PHRI_SHARED_DATASETS", Path(__file__).resolve().parents[2].parent / "shared/datasets"
+    )
+)
+"""The study logs (as in tests/conftest.py): `calibrate` needs an imported study."""
 
 
 @dataclass(frozen=True)
@@ -74,6 +81,8 @@ class Fixtures:
     dataset: Path
     mcap: Path
     study: Path
+    imported: Path | None
+    """One CoRL 2017 participant's cup sessions (A and B), None without the study logs."""
 
 
 @dataclass(frozen=True)
@@ -154,12 +163,18 @@ def base_argv(path: tuple[str, ...], work: Path, fx: Fixtures, learner: str = ""
         ("demo",): ["demo", "--no-check", "--jobs", "1", "--study-logs", str(fx.study)],
         ("view",): ["view", str(fx.mcap), "--save", str(work / "view.rrd")],
         ("dataset", "sql"): ["dataset", "sql", str(fx.dataset), "SELECT session_id FROM sessions"],
+        ("calibrate",): [
+            "calibrate",
+            str(fx.imported),
+            *("--tasks", "cup", "--fit", "max_force_N,max_torque_Nm", "--participants", "1"),
+            *("--popsize", "2", "--budget", "12", "--jobs", "1"),
+        ],
     }
     argv = bases[path]
     if path == ("record",):
         for setting in CHEAP.get(learner, ()):
             argv = [*argv, "--learner-param", setting]
-    if path in {("record",), ("evaluate",), ("import",), ("demo",)}:
+    if path in {("record",), ("evaluate",), ("import",), ("demo",), ("calibrate",)}:
         argv = [*argv, "--out", out, "--quiet"]
     return argv
 
@@ -265,7 +280,14 @@ def fx(tmp_path_factory: pytest.TempPathFactory) -> Fixtures:
     assert main([*args, "--out", str(dataset)]) == 0
     study = root / "study"
     study.mkdir()
-    return Fixtures(dataset=dataset, mcap=next((dataset / "sessions").glob("*.mcap")), study=study)
+    imported = None
+    if (SHARED_DATASETS / "iact_corl2017").is_dir():
+        imported = root / "imported"
+        only = "corl2017-p00-cup-A1,corl2017-p00-cup-B1"
+        args = ["import", "iact-corl2017", str(SHARED_DATASETS / "iact_corl2017"), "--only", only]
+        assert main([*args, "--out", str(imported), "--quiet"]) == 0
+    mcap = next((dataset / "sessions").glob("*.mcap"))
+    return Fixtures(dataset=dataset, mcap=mcap, study=study, imported=imported)
 
 
 NUMERIC = numeric_flags()
@@ -313,6 +335,8 @@ def test_help_states_the_limits_and_an_example(capsys: pytest.CaptureFixture[str
 def test_numeric_flag(
     fx: Fixtures, tmp_path: Path, path: tuple[str, ...], option: str, value: str
 ) -> None:
+    if path == ("calibrate",) and fx.imported is None:
+        pytest.skip(f"study logs not found under {SHARED_DATASETS}")
     work = tmp_path / "work"
     work.mkdir()
     argv = [*without(base_argv(path, work, fx), option), option, value]

@@ -366,3 +366,25 @@ def test_participant_spread_scales_the_variation() -> None:
     assert math.log2(half.beta / base.beta) == pytest.approx(math.log2(wide.beta / base.beta) / 2)
     with pytest.raises(HumanModelError, match="participant_spread"):
         base.replace(participant_spread=3.0)
+
+
+def test_the_integral_part_pushes_harder_while_the_robot_resists() -> None:
+    """A robot that does not yield (constant offset): a pure spring pushes with a constant
+    force, a proportional-integral push grows by k_i × offset × time since the onset."""
+    quiet = {"force_noise_N": 0.0, "torque_noise_Nm": 0.0, "max_force_N": 500.0, "max_push_s": 4.0}
+    spring = rollout(HUMANS.get("oracle")(**quiet), 0, OFFSET, n_blocks=20)
+    pi = rollout(HUMANS.get("oracle")(integral_gain_1_s=2.0, **quiet), 0, OFFSET, n_blocks=20)
+    on = np.flatnonzero(np.linalg.norm(spring[:, :3], axis=1) > 0)
+    assert on.size > 1000 and np.array_equal(
+        on, np.flatnonzero(np.linalg.norm(pi[:, :3], axis=1) > 0)
+    )
+    f_spring = np.linalg.norm(spring[on, :3], axis=1)
+    f_pi = np.linalg.norm(pi[on, :3], axis=1)
+    early, late = on[100], on[1000]  # after the 50 ms ramp; 0.9 s later
+    assert f_pi[on == early][0] == pytest.approx(f_spring[on == early][0], rel=0.25)
+    growth = f_pi[on == late][0] / f_spring[on == late][0]
+    assert growth == pytest.approx(1.0 + 2.0 * (late - on[0]) * DT, rel=0.15)
+    assert np.array_equal(
+        rollout(HUMANS.get("oracle")(integral_gain_1_s=0.0), 0, OFFSET),
+        rollout(HUMANS.get("oracle")(), 0, OFFSET),
+    )

@@ -1,6 +1,7 @@
 """Scientific sanity check of the recorder + `map` (issue 2): on each study task, with the same
-simulated participants, `map` moves the task weight from θ0 toward θ* and lowers human effort
-relative to `none` in at least 8 of 10 seeds."""
+simulated participants (the calibrated ``corl2017`` human; the study robot's profile, the
+default of the study tasks), `map` moves the task weight from θ0 toward θ* and lowers human
+effort relative to `none` in at least 8 of 10 seeds."""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ SEEDS = 10
 @pytest.mark.parametrize("task", ["cup", "table", "laptop"])
 def test_map_learns_toward_theta_star_and_lowers_effort(task: str, tmp_path: Path) -> None:
     configs = [
-        RecordConfig(task=task, learner=lrn, human="rational", sessions=SEEDS, seed=7)
+        RecordConfig(task=task, learner=lrn, human="corl2017", sessions=SEEDS, seed=7)
         for lrn in ("none", "map")
     ]
     rows = record_dataset(configs, tmp_path / task, jobs=2).rows
