@@ -36,7 +36,13 @@ import numpy as np
 
 from phri_data.calibration.journal import JOURNAL_NAME, Journal
 from phri_data.calibration.loss import MetricDistance, task_distances, total_loss
-from phri_data.calibration.sessions import RealSession, SimulationJob, real_sessions, simulate
+from phri_data.calibration.sessions import (
+    RealSession,
+    SimulationJob,
+    metrics_by_task,
+    real_sessions,
+    simulate,
+)
 from phri_data.calibration.space import FitRange, fit_space, values_of
 from phri_data.calibration.validate import Validation, validate
 from phri_data.errors import ConfigError
@@ -144,30 +150,15 @@ def calibrate(
         tasks=tasks,
     )
     popsize = population_size(request, len(space))
-    real_by_task = {t: [s.metrics for s in real if s.task == t] for t in tasks}
-    spec = journal_spec(request, real, space, population, popsize)
-    if start is not None:
-        spec["start"] = {r.name: start[r.name] for r in space}
+    real_by_task = metrics_by_task(real, tasks)
+    spec = journal_spec(request, real, space, population, popsize, start)
     request.out.mkdir(parents=True, exist_ok=True)
     journal = Journal.open(request.out / JOURNAL_NAME, spec, fresh=request.overwrite)
     resumed = len(journal.entries)
     values = run_cma(
-        space,
-        population,
-        real_by_task,
-        journal,
-        popsize,
-        request,
-        executor,
-        progress,
-        start=start,
-        sigma0=SIGMA0 if start is None else START_SIGMA0,
+        space, population, real_by_task, journal, popsize, request, executor, progress, start
     )
-    simulated = list(executor.map_ordered(simulate, population.jobs(values)))
-    sim_by_task = sessions_by_task(tasks, population.participants, simulated)
-    distances = task_distances(real_by_task, sim_by_task)
-    for row, job in zip(simulated, population.jobs(values), strict=True):
-        row["task"], row["participant_index"] = job.task, job.index
+    best = score(values, population, real_by_task, executor)
     every = real_sessions(dataset, condition=None, tasks=tasks)
     validation = validate(
         every,
@@ -179,15 +170,18 @@ def calibrate(
         seed=request.seed,
         fitted=[request.condition],
         executor=executor,
+        known=dict(zip(best.jobs, best.rows, strict=True)),
     )
+    for row, job in zip(best.rows, best.jobs, strict=True):
+        row["task"], row["participant_index"] = job.task, job.index
     return CalibrationResult(
         values=values,
-        loss=total_loss(distances, sim_by_task),
+        loss=best.loss,
         evaluations=len(journal.entries),
         resumed=resumed,
-        distances=distances,
+        distances=best.distances,
         real=real,
-        simulated=simulated,
+        simulated=best.rows,
         spec=spec,
         validation=validation,
     )
@@ -214,12 +208,11 @@ def run_cma(
     executor: Any,
     progress: ProgressCallback | None = None,
     start: dict[str, float] | None = None,
-    sigma0: float = SIGMA0,
 ) -> dict[str, float]:
     """CMA-ES over `space` for `request.budget` evaluations (whole generations), every one in
     `journal`; starts at `start` (values, evaluated first so that the fit never ends worse
-    than it; None: the centre of every range); returns the values of the journal's best
-    candidate."""
+    than it, step `START_SIGMA0`; None: the centre of every range, step `SIGMA0`); returns the
+    values of the journal's best candidate."""
     import cma
 
     x0 = (
@@ -229,7 +222,7 @@ def run_cma(
     )
     es = cma.CMAEvolutionStrategy(
         x0,
-        sigma0,
+        SIGMA0 if start is None else START_SIGMA0,
         {
             "bounds": [0.0, 1.0],
             "seed": request.seed + 1,
@@ -254,6 +247,30 @@ def run_cma(
     best = journal.best()
     assert best is not None  # at least MIN_GENERATIONS generations ran
     return values_of(space, np.array(best[0]))
+
+
+@dataclass(frozen=True)
+class Scored:
+    """One candidate's simulated sessions (`Population.jobs` order) against the real ones."""
+
+    jobs: list[SimulationJob]
+    rows: list[dict[str, Any]]
+    distances: list[MetricDistance]
+    loss: float
+
+
+def score(
+    values: dict[str, float],
+    population: Population,
+    real: dict[str, list[dict[str, float]]],
+    executor: Any,
+) -> Scored:
+    """Simulate `population` at `values` once more and score it against `real` by task."""
+    jobs = population.jobs(values)
+    rows = list(executor.map_ordered(simulate, jobs))
+    sim = sessions_by_task(population.tasks, population.participants, rows)
+    distances = task_distances(real, sim)
+    return Scored(jobs, rows, distances, total_loss(distances, sim))
 
 
 def check_human(
@@ -357,13 +374,14 @@ def journal_spec(
     space: Sequence[FitRange],
     population: Population,
     popsize: int,
+    start: dict[str, float] | None = None,
 ) -> dict[str, Any]:
     """What the journal is of (module docstring of `journal`); JSON-able. The population's
-    base overrides are part of it (a twin's fixed spread)."""
+    base overrides are part of it (a twin's fixed spread), and the start values when given."""
     real_text = json.dumps(
         [[s.session_id, s.metrics] for s in real], sort_keys=True, allow_nan=True
     )
-    return {
+    spec: dict[str, Any] = {
         "format": JOURNAL_FORMAT,
         "human": population.human,
         "condition": request.condition,
@@ -378,3 +396,6 @@ def journal_spec(
         "sigma0": SIGMA0,
         "base": [list(kv) for kv in population.base],
     }
+    if start is not None:
+        spec["start"] = {r.name: start[r.name] for r in space}
+    return spec

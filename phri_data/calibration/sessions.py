@@ -109,6 +109,13 @@ def real_sessions(
     return out
 
 
+def metrics_by_task(
+    sessions: Sequence[RealSession], tasks: Sequence[str]
+) -> dict[str, list[dict[str, float]]]:
+    """The behaviour metrics of `sessions`, grouped by task in the order of `tasks`."""
+    return {t: [s.metrics for s in sessions if s.task == t] for t in tasks}
+
+
 def resample_path(t_s: Array, points: Array, rate_hz: float = PATH_RATE_HZ) -> Array:
     """points (K, 3) at times t_s (K,), linearly interpolated on a grid of 1/rate_hz from t_s[0]."""
     t = np.asarray(t_s, dtype=np.float64)

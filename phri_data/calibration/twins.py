@@ -22,8 +22,6 @@ from pathlib import Path
 from typing import Any, Final
 
 from phri_data.calibration.fit import (
-    SIGMA0,
-    START_SIGMA0,
     CalibrationRequest,
     Population,
     ProgressCallback,
@@ -31,12 +29,12 @@ from phri_data.calibration.fit import (
     journal_spec,
     population_size,
     run_cma,
-    sessions_by_task,
+    score,
     study_profile,
 )
 from phri_data.calibration.journal import JOURNAL_NAME, Journal
-from phri_data.calibration.loss import MetricDistance, task_distances, total_loss
-from phri_data.calibration.sessions import real_sessions, simulate
+from phri_data.calibration.loss import MetricDistance
+from phri_data.calibration.sessions import metrics_by_task, real_sessions
 from phri_data.calibration.space import FIT_RANGES, fit_space
 from phri_data.datasets.atomic import atomic_write_bytes
 from phri_data.errors import ConfigError
@@ -90,9 +88,8 @@ def calibrate_twins(
             request.human, FIXED, profile, request.seed, request.participants, tasks
         )
         spec = {
-            **journal_spec(request, mine, space, population, popsize),
+            **journal_spec(request, mine, space, population, popsize, start),
             "participant": person,
-            "start": None if start is None else {r.name: start[r.name] for r in space},
         }
         folder = request.out / "twins" / person
         folder.mkdir(parents=True, exist_ok=True)
@@ -103,27 +100,16 @@ def calibrate_twins(
             if progress is not None:
                 progress(offset + done, total)
 
+        real_by_task = metrics_by_task(mine, tasks)
         values = run_cma(
-            space,
-            population,
-            {t: [s.metrics for s in mine if s.task == t] for t in tasks},
-            journal,
-            popsize,
-            request,
-            executor,
-            step,
-            start=start,
-            sigma0=SIGMA0 if start is None else START_SIGMA0,
+            space, population, real_by_task, journal, popsize, request, executor, step, start
         )
-        rows = list(executor.map_ordered(simulate, population.jobs(values)))
-        sim = sessions_by_task(tasks, population.participants, rows)
-        real_by_task = {t: [s.metrics for s in mine if s.task == t] for t in tasks}
-        distances = task_distances(real_by_task, sim)
+        best = score(values, population, real_by_task, executor)
         twin = Twin(
             participant=person,
             values={**values, **dict(FIXED)},
-            loss=total_loss(distances, sim),
-            distances=distances,
+            loss=best.loss,
+            distances=best.distances,
             session_ids=tuple(s.session_id for s in mine),
             file=request.out / "twins" / f"{person}.json",
         )

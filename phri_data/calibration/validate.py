@@ -19,7 +19,7 @@ Reported per task:
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Final
 
@@ -142,9 +142,11 @@ def validate(
     fitted: Sequence[str],
     executor: Any,
     progress: Callable[[int, int], None] | None = None,
+    known: Mapping[SimulationJob, dict[str, Any]] | None = None,
 ) -> Validation:
     """Simulate every task × condition of `real` (conditions' learners in `learners`) and
-    compare (module docstring); `fitted` names the conditions the human was fitted on."""
+    compare (module docstring); `fitted` names the conditions the human was fitted on.
+    `known`: sessions already simulated (e.g. the fit's best candidate), not run again."""
     tasks = list(dict.fromkeys(s.task for s in real))
     conditions = sorted({s.condition for s in real})
     jobs = [
@@ -153,12 +155,13 @@ def validate(
         for c in conditions
         for i in range(participants)
     ]
-    rows = []
-    for row in executor.map_ordered(simulate, jobs):
-        rows.append(row)
+    done = dict(known or {})
+    todo = [job for job in jobs if job not in done]
+    for k, (job, row) in enumerate(zip(todo, executor.map_ordered(simulate, todo), strict=True)):
+        done[job] = row
         if progress is not None:
-            progress(len(rows), len(jobs))
-    results = iter(rows)
+            progress(k + 1, len(todo))
+    results = iter(done[job] for job in jobs)
     sim: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for task in tasks:
         for c in conditions:

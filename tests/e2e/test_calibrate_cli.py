@@ -5,14 +5,16 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+import pyarrow.parquet as pq
 import pytest
-from helpers import run_cli
+from helpers import run_cli, run_script
 
 from phri_data.calibration.journal import JOURNAL_NAME
 from phri_data.humans.params_file import read_human_params
@@ -24,24 +26,7 @@ SMALL = ("--tasks", "cup", "--participants", "1", "--popsize", "2", "--quiet")
 @pytest.fixture(scope="module")
 def calibrated(corl_small: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("cal") / "out"
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "phri_data.cli.main",
-            "calibrate",
-            str(corl_small),
-            *SMALL,
-            "--budget",
-            "6",
-            "--out",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=600,
-    )
+    done = run_script("calibrate", str(corl_small), *SMALL, "--budget", "6", "--out", str(out))
     assert done.returncode == 0, done.stderr
     assert "loss" in done.stdout and "realism" in done.stdout
     return out
@@ -74,18 +59,8 @@ def test_a_killed_calibration_resumes_to_the_same_result(
     calibrated: Path, corl_small: Path, tmp_path: Path
 ) -> None:
     out = tmp_path / "killed"
-    cmd = [
-        sys.executable,
-        "-m",
-        "phri_data.cli.main",
-        "calibrate",
-        str(corl_small),
-        *SMALL,
-        "--budget",
-        "6",
-        "--out",
-        str(out),
-    ]
+    args = ("calibrate", str(corl_small), *SMALL, "--budget", "6", "--out", str(out))
+    cmd = [sys.executable, "-m", "phri_data.cli.main", *args]
     proc = subprocess.Popen(
         cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
     )
@@ -98,7 +73,7 @@ def test_a_killed_calibration_resumes_to_the_same_result(
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     assert not (out / "human_params.json").exists()  # only a finished fit writes it
-    done = subprocess.run(cmd, capture_output=True, text=True, check=False, timeout=600)
+    done = run_script(*args)
     assert done.returncode == 0, done.stderr
     assert "resumed:" in done.stdout
     assert (out / "human_params.json").read_bytes() == (
@@ -127,8 +102,6 @@ def test_record_with_the_fitted_parameters(
         "--quiet",
     )
     assert r.code == 0, r.err
-    import pyarrow.parquet as pq
-
     row = pq.read_table(tmp_path / "rec" / "tables" / "sessions.parquet").to_pylist()[0]
     logged = json.loads(row["human_params_json"])
     fitted = read_human_params(params).params
@@ -211,27 +184,9 @@ def test_record_bad_human_params_file(
 @pytest.fixture(scope="module")
 def twins(calibrated: Path, corl_small: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("twins") / "out"
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "phri_data.cli.main",
-            "calibrate",
-            str(corl_small),
-            *SMALL,
-            "--budget",
-            "4",
-            "--per-participant",
-            "--start",
-            str(calibrated / "human_params.json"),
-            "--out",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=600,
-    )
+    start = str(calibrated / "human_params.json")
+    args = ("--budget", "4", "--per-participant", "--start", start, "--out", str(out))
+    done = run_script("calibrate", str(corl_small), *SMALL, *args)
     assert done.returncode == 0, done.stderr
     assert done.stdout.count(": loss ") == 3
     return out / "twins.json"
@@ -258,8 +213,6 @@ def test_closed_loop_on_real_sessions_with_their_twins(
         "--quiet",
     )
     assert r.code == 0, r.err
-    import pyarrow.parquet as pq
-
     rows = pq.read_table(out / "metrics.parquet").to_pylist()
     assert len(rows) == 24 * 2 and all(row["status"] == "ok" for row in rows)
     assert all(row["effort_l2_Nm"] is not None for row in rows)
@@ -289,8 +242,6 @@ def test_twins_bad_input(
     del doc["twins"]["corl2017-p02"]
     partial = tmp_path / "partial.json"
     partial.write_text(json.dumps(doc))
-    import shutil
-
     shutil.copytree(twins.parent / "twins", tmp_path / "twins")
     r = run_cli(
         capsys,
