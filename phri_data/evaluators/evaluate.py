@@ -219,6 +219,13 @@ def check_sessions(ds: Dataset, mode: str, skip_invalid: bool) -> tuple[list[str
                     f"{where}: field 'theta_star' = {list(theta_star)} is not "
                     f"{len(task.theta0)} finite weights"
                 )
+            row = entry.row or {}
+            if mode == "closed-loop" and is_logged(row) and not row.get("config_json"):
+                raise DatasetError(
+                    f"{where}: a real session cannot be re-simulated as it was; re-simulate "
+                    "it with its participant's twin: --twins TWINS.json (phri calibrate "
+                    "--per-participant)"
+                )
             if mode == "closed-loop" or (entry.row or {}).get("config_json"):
                 config = ds.config(sid)
                 check_config(config, str(ds.sessions_table))

@@ -80,7 +80,7 @@ def test_closed_loop_on_real_logs_is_refused(
 ) -> None:
     r = run_cli(capsys, "evaluate", str(imported), "--mode", "closed-loop", "--out",
                 str(tmp_path / "e"), "--quiet")  # fmt: skip
-    assert r.code == 2 and "cannot be re-simulated" in r.err
+    assert r.code == 2 and "cannot be re-simulated" in r.err and "--twins" in r.err
     assert len(r.err.strip().splitlines()) == 1
 
 
