@@ -104,6 +104,13 @@ class Population:
             for i in range(self.participants)
         ]
 
+    def arms(self) -> dict[str, str]:
+        """The simulated arm of each task (`simulation_arm`: the studies' Jaco on study tasks)."""
+        from phri_data.recorders.config import simulation_arm
+        from phri_data.tasks import TASKS
+
+        return {task: simulation_arm(TASKS.get(task)) for task in self.tasks}
+
 
 @dataclass(frozen=True)
 class CalibrationResult:
@@ -392,6 +399,7 @@ def journal_spec(
         "participants": population.participants,
         "seed": population.seed,
         "profile": population.profile,
+        "arm": population.arms(),
         "popsize": popsize,
         "sigma0": SIGMA0,
         "base": [list(kv) for kv in population.base],

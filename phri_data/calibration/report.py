@@ -2,8 +2,8 @@
 
 * ``human_params.json`` — the fitted parameters as a human-parameter file
   (`phri_data.humans.params_file`; ``phri record --human-params FILE``), with how they were
-  obtained under ``calibration``: the sessions fitted, profile, participants, seed, optimiser,
-  evaluations, loss, every task × metric distance and the package versions.
+  obtained under ``calibration``: the sessions fitted, profile, arm, participants, seed,
+  optimiser, evaluations, loss, every task × metric distance and the package versions.
 * ``report.md`` — real vs simulated per task and metric (means, ratio, KS), the fitted values,
   and the realism checks of the simulated sessions (time at the force limit, path length).
 * ``behaviour.parquet`` — one row per real and per simulated session: its behaviour metrics.
@@ -59,6 +59,7 @@ def write_outputs(result: CalibrationResult, out: Path) -> list[Path]:
             "session_ids": [s.session_id for s in result.real],
         },
         "profile": spec["profile"],
+        "arm": spec["arm"],
         "participants_per_task": spec["participants"],
         "seed": spec["seed"],
         "optimiser": f"CMA-ES (cma), popsize {spec['popsize']}, sigma0 {spec['sigma0']}, "
@@ -144,8 +145,9 @@ def report_text(result: CalibrationResult) -> str:
         "",
         f"Fitted on {spec['real_sessions']} real sessions of condition {spec['condition']} "
         f"({', '.join(spec['tasks'])}); {spec['participants']} simulated participants per task "
-        f"(seed {spec['seed']}, learner none, profile {spec['profile']}); "
-        f"{result.evaluations} evaluations, CMA-ES popsize {spec['popsize']}. "
+        f"(seed {spec['seed']}, learner none, profile {spec['profile']}, arm "
+        f"{', '.join(sorted(set(spec['arm'].values())))}); {result.evaluations} evaluations, "
+        f"CMA-ES popsize {spec['popsize']}. "
         f"Loss {result.loss:.4g} (mean over tasks of Σ w (ln ratio² + KS)).",
         "",
         "## Fitted parameters",

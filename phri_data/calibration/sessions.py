@@ -144,8 +144,9 @@ class SimulationJob:
 def simulate(job: SimulationJob) -> dict[str, Any]:
     """Run `job` in memory; its behaviour metrics and `DIAGNOSTICS` in one dict."""
     from phri_data.evaluators import metrics as scores
-    from phri_data.recorders.config import SessionConfig
+    from phri_data.recorders.config import SessionConfig, simulation_arm
     from phri_data.recorders.session import run_session
+    from phri_data.tasks import TASKS
 
     config = SessionConfig(
         session_id=f"calibration-{job.task}-{job.index:04d}",
@@ -157,6 +158,7 @@ def simulate(job: SimulationJob) -> dict[str, Any]:
         human_overrides=job.overrides,
         learner_params=job.learner_params,
         profile=job.profile,
+        arm=simulation_arm(TASKS.get(job.task)),
     )
     run = run_session(config, None)
     trace = run.trace

@@ -127,6 +127,7 @@ def _write_twin(twin: Twin, spec: dict[str, Any], evaluations: int) -> None:
             "participant": twin.participant,
             "fitted_on": {"condition": spec["condition"], "session_ids": list(twin.session_ids)},
             "profile": spec["profile"],
+            "arm": spec["arm"],
             "simulated_sessions_per_task": spec["participants"],
             "seed": spec["seed"],
             "evaluations": evaluations,

@@ -23,6 +23,8 @@ Example:
 
   phri record --task cup --learner map --profile corl2017 --sessions 10 --out runs/cup-study
 
+  phri record --task cup --learner none --arm impedance --sessions 10 --out runs/cup-stiff
+
   phri record --task cup --learner map --human-params runs/cal/human_params.json --out runs/cup
 """
 
@@ -122,6 +124,12 @@ def record(
         "replanned from the measured state). Default: the task's study robot (corl2017 for "
         "cup/table/laptop/human, hri2018 for cup-table/hri-table), dense for other tasks.",
     ),
+    arm: str = typer.Option(
+        "",
+        help="Simulated arm: jaco-admittance (the studies' Jaco in admittance mode with its "
+        "velocity PID, fitted to the CoRL 2017 logs) or impedance (a stiff joint impedance). "
+        "Default: jaco-admittance for the study tasks, impedance for other tasks.",
+    ),
     same_participant: bool = typer.Option(
         False, help="Do not vary the human's parameters between sessions."
     ),
@@ -148,6 +156,7 @@ def record(
         human_overrides=overrides,
         learner_params=params,
         profile=profile,
+        arm=arm,
     )
     make_executor(executor, jobs)  # a bad --executor / --jobs fails before the progress bar
     with progress_bar(f"recording {task}/{learner}", enabled=not quiet) as callback:

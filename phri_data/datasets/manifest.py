@@ -2,7 +2,7 @@
 
 Content (JSON, sorted keys, indent 2, trailing newline, written atomically)::
 
-    {"format_version": "1.3.0", "name": ..., "created_by": "phri-data <version>",
+    {"format_version": "1.4.0", "name": ..., "created_by": "phri-data <version>",
      "generator": {resolved generator config}, "sessions": [session ids in order],
      "files": {"sessions/a.mcap": {"sha256": "<64 hex>", "bytes": 123}, ...},
      "provenance": {"python": "3.11.7", "packages": {"mujoco": "4.1.0", ...}}}

@@ -20,7 +20,8 @@ from typing import Any
 from phri_data.datasets.reader import Dataset
 from phri_data.errors import ConfigError
 from phri_data.humans.params_file import HumanParamsFile
-from phri_data.recorders.config import SessionConfig
+from phri_data.recorders.config import SessionConfig, simulation_arm
+from phri_data.tasks import TASKS
 
 COMPARED = ("effort_l2_Nm", "interaction_time_s")
 
@@ -52,6 +53,7 @@ def twin_configs(ds: Dataset, twins: Mapping[str, HumanParamsFile]) -> dict[str,
             vary_participants=False,
             human_overrides=tuple(sorted(twin.params.items())),
             profile=default_profile(row.get("source")),
+            arm=simulation_arm(TASKS.get(entry.task)),
         )
         out[entry.session_id] = json.dumps(config.to_dict(), sort_keys=True)
     if not out:

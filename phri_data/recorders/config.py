@@ -16,6 +16,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from phri_data.errors import ConfigError
+from phri_data.robot.world import ARMS, DEFAULT_ARM, STUDY_ARM
 
 MAX_SESSIONS = 1_000_000
 """Most sessions in one `RecordConfig` (each is one row of sessions.parquet, kept in memory)."""
@@ -46,6 +47,9 @@ class SessionConfig:
     profile: str = "dense"
     """Learner profile of the session's context (`phri_data.learners.profiles`); configs
     written before format 1.2.0 have none and were recorded under ``dense``."""
+    arm: str = DEFAULT_ARM
+    """The simulated arm (`phri_data.robot.world.ARMS`); configs written before format 1.4.0
+    have none and were recorded with the ``impedance`` arm."""
     block_s: float = BLOCK_S
     hand_rate_hz: float = 100.0
     tf_rate_hz: float = 100.0
@@ -75,6 +79,8 @@ class RecordConfig:
     learner_params: dict[str, str] = field(default_factory=dict)
     profile: str = ""
     """Learner profile; "" = the task's study robot's (`simulation_profile`)."""
+    arm: str = ""
+    """Simulated arm; "" = the task's study robot's (`simulation_arm`)."""
 
     def __post_init__(self) -> None:
         check_count("sessions", self.sessions, 1, MAX_SESSIONS)
@@ -89,6 +95,8 @@ class RecordConfig:
         if self.profile and self.profile not in PROFILES.names():
             valid = ", ".join(PROFILES.names())
             raise ConfigError(f"--profile {self.profile!r}: choose one of {valid}")
+        if self.arm and self.arm not in ARMS:
+            raise ConfigError(f"--arm {self.arm!r}: choose one of {', '.join(ARMS)}")
 
     def session_configs(self) -> list[SessionConfig]:
         """One SessionConfig per session, in recording order."""
@@ -96,7 +104,9 @@ class RecordConfig:
         from phri_data.tasks import TASKS
 
         overrides = tuple(sorted(self.human_overrides.items()))
-        profile = self.profile or simulation_profile(TASKS.get(self.task))
+        task = TASKS.get(self.task)
+        profile = self.profile or simulation_profile(task)
+        arm = self.arm or simulation_arm(task)
         return [
             SessionConfig(
                 session_id=session_id(self.task, self.learner, self.human, self.seed, i),
@@ -110,9 +120,16 @@ class RecordConfig:
                 human_overrides=overrides,
                 learner_params=tuple(sorted(self.learner_params.items())),
                 profile=profile,
+                arm=arm,
             )
             for i in range(self.sessions)
         ]
+
+
+def simulation_arm(task: object) -> str:
+    """The arm a simulated session of `task` uses unless one is chosen: the studies' Jaco
+    (`STUDY_ARM`) for a task with a ``study``, else `DEFAULT_ARM`."""
+    return STUDY_ARM if getattr(task, "study", None) else DEFAULT_ARM
 
 
 def session_config_from_dict(data: dict[str, Any]) -> SessionConfig:

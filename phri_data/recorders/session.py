@@ -1,9 +1,9 @@
-"""The simulated session loop (docs/simulation.md): MuJoCo physics, impedance tracking, human,
+"""The simulated session loop (docs/simulation.md): MuJoCo physics, the arm's joint servo, human,
 learner.
 
 Timing. Physics runs at 1 kHz and is rolled out in C (`mujoco.rollout`) in blocks of
 ``block_s`` = 100 ms. Sample k of the 1 kHz streams, at t_k = k ms, is the state *before* physics
-step k+1 together with what acts during that step: the impedance command toward the plan at t_k
+step k+1 together with what acts during that step: the servo command toward the plan at t_k
 and the human wrench at t_k. The human reacts to the EE state at t_k − reaction_delay (≥ 100 ms,
 so always already simulated). The sensed human torque is τ_H = J(q_k)ᵀ F_H,k + N(0, σ²).
 
@@ -76,8 +76,7 @@ class _Loop:
         self.trace = SessionTrace.empty(setup)
         self.hand_every = round(1000.0 / self.cfg.hand_rate_hz)
         world = setup.world
-        self.kp = np.array(world.gains.kp_Nm_per_rad)
-        self.kd = np.array(world.gains.kd_Nms_per_rad)
+        self.gains = world.gains
         self.n_ctrl = world.model.nu
         nstate_spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         self.state_spec = nstate_spec
@@ -109,7 +108,7 @@ class _Loop:
             q_des, qd_des = s.interpolate(s.learner.plan(), t_s)
             wrench = s.human.wrench(t_s, *_ee_states(sens, np.maximum(k - self.delay_steps, 0)))
             control[0, :, :7] = q_des
-            control[0, :, 7:14] = qd_des
+            control[0, :, 7:14] = self.gains.velocity_control(qd_des)
             control[0][:, self.xfrc_cols] = wrench
             rollout.rollout(
                 model,
@@ -125,7 +124,7 @@ class _Loop:
                 t_ns=k.astype(np.int64) * STEP_NS,
                 q_rad=q,
                 qd_rad_s=qd,
-                tau_cmd_Nm=self.kp * (q_des - q) + self.kd * (qd_des - qd),
+                tau_cmd_Nm=self.gains.torque(q_des, qd_des, q, qd),
                 ee_pos_world_m=sens[k0:k1, :3],
                 ee_quat_world_xyzw=sens[k0:k1, _XYZW],
                 wrench_ee_N=wrench,

@@ -33,7 +33,7 @@ from phri_data.recorders.config import SessionConfig, check_duration
 from phri_data.recorders.mcap_writer import SessionMcapWriter
 from phri_data.robot.description import JOINT_NAMES, urdf_text
 from phri_data.robot.kinematics import ArmKinematics
-from phri_data.robot.world import PHYSICS_DT_S, ArmWorld
+from phri_data.robot.world import PHYSICS_DT_S, ArmWorld, arm_gains
 from phri_data.schema.records import FORMAT_VERSION, HandBlock, StepBlock
 from phri_data.tasks import TASKS, Task
 
@@ -165,7 +165,7 @@ def build_session(config: SessionConfig) -> SessionSetup:
         config=config,
         task=task,
         kinematics=kinematics,
-        world=ArmWorld(),
+        world=ArmWorld(gains=arm_gains(config.arm)),
         human=human,
         learner=learner,
         context=context,

@@ -151,6 +151,7 @@ def test_participants_are_shared_across_learners() -> None:
         ("1.1.7", True),
         ("1.2.0", True),
         ("1.3.0", True),
+        ("1.4.0", True),
         ("2.0.0", False),
         ("0.9.0", False),
     ],
