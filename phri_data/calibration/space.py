@@ -67,11 +67,13 @@ FIT_RANGES: Final = (
     FitRange("fatigue_rate", 0.0, 0.8, log=False),
     FitRange("threshold_growth", 0.0, 0.5, log=False),
     FitRange("participant_spread", 0.0, 1.5, log=False),
+    FitRange("acceptance", 0.0, 1.0, log=False),
 )
 """The default fit: reaction delay, thresholds, push and pause lengths, stiffness, force and
 torque limits, the integral part of a push, noise, rationality (β), fatigue (weaker pushes,
-later onsets) and the spread of participants. The first fit on the CoRL 2017 logs ran into the
-upper ends of the delay (0.5 s) and fatigue (0.5) ranges, hence 0.8."""
+later onsets), the spread of participants and how far a person accepts a path other than
+their own that is no worse by their objective (``acceptance``). The first fit on the CoRL 2017
+logs ran into the upper ends of the delay (0.5 s) and fatigue (0.5) ranges, hence 0.8."""
 
 
 def fit_space(

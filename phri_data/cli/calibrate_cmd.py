@@ -41,7 +41,7 @@ def calibrate(
         "", help="Comma-separated tasks to fit, e.g. cup,table,laptop (default: every task)."
     ),
     fit: str = typer.Option(
-        "", help="Comma-separated parameters to fit (default: all 14 of the fit ranges)."
+        "", help="Comma-separated parameters to fit (default: all 15 of the fit ranges)."
     ),
     participants: int = typer.Option(
         10,

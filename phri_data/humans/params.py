@@ -58,7 +58,11 @@ class HumanParams:
       reference: "nearest" — the deviation is measured against the nearest point of the
       preferred path (searched ±nearest_window_s: 1 s): the person corrects the path's shape,
       which is what the objective features measure; "time" — against the preferred pose at the
-      perceived time, so a robot that merely lags is pushed along its path too.
+      perceived time, so a robot that merely lags is pushed along its path too;
+      acceptance: 0 — where the robot's pose is at least as good by the person's own objective
+      as the preferred pose it is compared with (θ*ᵀφ of the pose, `PreferredPath.pose_cost`),
+      both errors count × (1 − acceptance): 0 wants the preferred path itself, 1 accepts any
+      path no worse than it (a robot going round the laptop the other way).
     Mistakes
       mistake_prob: 0 — per correction, probability of pushing toward the mirrored target
       (p - (target - p), likewise for the rotation), i.e. away from the preferred path.
@@ -98,6 +102,7 @@ class HumanParams:
     assumed_rot_compliance_rad_Nm: float = 0.05
     reference: str = "nearest"
     nearest_window_s: float = 1.0
+    acceptance: float = 0.0
     mistake_prob: float = 0.0
     fatigue_rate: float = 0.03
     fatigue_floor: float = 0.3
@@ -171,6 +176,7 @@ _RANGES: Final[tuple[tuple[str, float, float, bool, bool], ...]] = (
     ("assumed_compliance_m_N", 0.0, 1.0, True, False),
     ("assumed_rot_compliance_rad_Nm", 0.0, 10.0, True, False),
     ("nearest_window_s", 0.0, 60.0, True, False),
+    ("acceptance", 0.0, 1.0, False, False),
     ("mistake_prob", 0.0, 1.0, False, False),
     ("fatigue_rate", 0.0, 1.0, False, True),
     ("fatigue_floor", 0.0, 1.0, True, False),

@@ -5,6 +5,7 @@ Frames: world (robot base, z up), metres, seconds of simulated session time; qua
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,11 +25,16 @@ class PreferredPath:
     quat_world_xyzw (K, 4) EE orientations (normalised on construction). K >= 1; with K == 1 the
     preferred pose is constant. Between samples the pose is interpolated (linear position,
     slerp orientation); before ``t_s[0]`` / after ``t_s[-1]`` it is held at the end pose.
+
+    pose_cost: the person's own objective of a pose, positions (N, 3) and quaternions (N, 4) →
+    (N,), lower is better (`phri_data.tasks.features.PoseCost` of θ*); None when the task has
+    none. Humans with ``acceptance`` > 0 use it.
     """
 
     t_s: F64
     p_world_m: F64
     quat_world_xyzw: F64
+    pose_cost: Callable[[F64, F64], F64] | None = None
 
     def __post_init__(self) -> None:
         t = np.array(self.t_s, dtype=np.float64).reshape(-1)

@@ -177,6 +177,10 @@ class RationalHuman:
         e_pos = np.sqrt(np.einsum("ij,ij->i", d_ref, d_ref))
         # rotation angle between q_ref and q: 2 acos |<q_ref, q>|
         e_rot = 2.0 * np.arccos(np.minimum(np.abs(np.einsum("ij,ij->i", q_ref, q)), 1.0))
+        cost = sampler.path.pose_cost
+        if prm.acceptance > 0.0 and cost is not None:
+            seen = np.where(cost(p, q) <= cost(p_ref, q_ref), 1.0 - prm.acceptance, 1.0)
+            e_pos, e_rot = e_pos * seen, e_rot * seen
         prev_t = self.last_t_ if self.last_t_ is not None else float(t[0]) - 1e-3
         self.last_t_ = float(t[-1])
         act, changes = self._hysteresis(t, s, p, q, v, w, e_pos, e_rot, rng)

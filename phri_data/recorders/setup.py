@@ -36,6 +36,7 @@ from phri_data.robot.kinematics import ArmKinematics
 from phri_data.robot.world import PHYSICS_DT_S, ArmWorld, arm_gains
 from phri_data.schema.records import FORMAT_VERSION, HandBlock, StepBlock
 from phri_data.tasks import TASKS, Task
+from phri_data.tasks.features import PoseCost
 
 Array = NDArray[np.float64]
 PREFERRED_PATH_RATE_HZ = 20.0
@@ -197,7 +198,8 @@ def human_preferred_path(
     collaborative tasks the hand trajectory it leads with (`task.hand_reference`), at the
     start orientation of the EE."""
     if task.kind != "collaborative":
-        return preferred_path(kinematics, optimal)
+        cost = PoseCost(tuple(task.feature_names), tuple(map(float, task.theta_star)))
+        return preferred_path(kinematics, optimal, cost)
     t = np.arange(0.0, task.duration_s + 1e-9, 1.0 / PREFERRED_PATH_RATE_HZ)
     pos, _ = task.hand_reference(t)  # type: ignore[attr-defined]
     _, rot = kinematics.ee_pose(np.asarray(task.start_q_rad, dtype=np.float64))
@@ -205,9 +207,13 @@ def human_preferred_path(
     return PreferredPath(t_s=t, p_world_m=np.asarray(pos), quat_world_xyzw=quat)
 
 
-def preferred_path(kinematics: ArmKinematics, trajectory: Trajectory) -> PreferredPath:
-    """The EE path (100 Hz samples) of a joint trajectory, as the human's preferred path."""
+def preferred_path(
+    kinematics: ArmKinematics, trajectory: Trajectory, pose_cost: PoseCost | None = None
+) -> PreferredPath:
+    """The EE path (100 Hz samples) of a joint trajectory, as the human's preferred path, with
+    the person's objective of a pose (`PreferredPath.pose_cost`)."""
     t = np.arange(trajectory.t_s[0], trajectory.t_s[-1] + 1e-9, 1.0 / PREFERRED_PATH_RATE_HZ)
     q, _ = WaypointInterpolator(trajectory.waypoints_rad, trajectory.t_s)(t)
     pos, rot = kinematics.ee_poses(q)
-    return PreferredPath(t_s=t, p_world_m=pos, quat_world_xyzw=Rotation.from_matrix(rot).as_quat())
+    quat = Rotation.from_matrix(rot).as_quat()
+    return PreferredPath(t_s=t, p_world_m=pos, quat_world_xyzw=quat, pose_cost=pose_cost)

@@ -13,7 +13,8 @@ form:
 Bodies are gravity-compensated (``gravcomp = 1``). Contacts are disabled: the arm touches nothing
 in these tasks and the human acts through `xfrc_applied` on the EE body.
 
-Control vector (14,): ``[q_desired_rad (7), c·qd_desired_rad_s (7)]`` (`ImpedanceGains.control`).
+Control vector (14,): ``[q_desired_rad (7), c·qd_desired_rad_s (7)]``
+(`ImpedanceGains.velocity_control`).
 Sensors (sensordata, 7,): ``[ee_pos_world_m (3), ee_quat_world_wxyz (4)]`` of link 7's origin.
 """
 

@@ -28,6 +28,7 @@ are replaced by their C¹ Huber forms — a²/(2δ) for |a| < δ, |a| − δ/2 b
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Final
 
 import numpy as np
@@ -266,3 +267,41 @@ def speed_weighted_keepout(
     grad[1:] += v[:, None] * unit
     grad[:-1] -= v[:, None] * unit
     return float(v @ length), grad
+
+
+@dataclass(frozen=True)
+class PoseCost:
+    """θᵀφ(x) of single EE poses: the per-waypoint terms of the kinematic features above at one
+    pose, weighted by θ (cost form: lower is better). ``efficiency`` is a property of motion,
+    not of a pose, and adds 0; the keep-out terms take the pose's own xy (no sub-steps).
+
+    `names` and `theta` are a task's feature names and weights (F,); call with positions (N, 3)
+    m and quaternions (N, 4) xyzw, world frame; returns (N,)."""
+
+    names: tuple[str, ...]
+    theta: tuple[float, ...]
+    laptop_center_m: tuple[float, ...] = LAPTOP_CENTER_WORLD_M
+    human_center_m: tuple[float, ...] = HUMAN_CENTER_WORLD_M
+    keepout_radius_m: float = KEEPOUT_RADIUS_M
+
+    def __post_init__(self) -> None:
+        unknown = [n for n in self.names if n not in FEATURE_NAMES]
+        if unknown or len(self.names) != len(self.theta):
+            raise TaskError(f"PoseCost: features {self.names} do not match weights {self.theta}")
+
+    def __call__(self, pos: Array, quat_xyzw: Array) -> Array:
+        out = np.zeros(pos.shape[0])
+        for name, weight in zip(self.names, self.theta, strict=True):
+            if name == "efficiency" or weight == 0.0:
+                continue
+            if name == "cup":
+                x, y, z, w = quat_xyzw.T  # EE x-axis in world: first column of R(q)
+                term = np.abs(1.0 - 2.0 * (y * y + z * z)) + np.abs(2.0 * (x * y + w * z))
+            elif name == "table":
+                term = pos[:, 2]
+            else:
+                center = self.laptop_center_m if name == "laptop" else self.human_center_m
+                dist = np.hypot(pos[:, 0] - center[0], pos[:, 1] - center[1])
+                term = np.maximum(self.keepout_radius_m - dist, 0.0)
+            out += weight * term
+        return out

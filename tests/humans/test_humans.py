@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from phri_data.errors import HumanModelError, RegistryError
+from phri_data.errors import HumanModelError, RegistryError, TaskError
 from phri_data.humans import (
     HUMANS,
     HumanModel,
@@ -27,6 +27,7 @@ from phri_data.humans.params import (
     PARTICIPANT_FORCE_SCALE,
     PARTICIPANT_STIFFNESS_SCALE,
 )
+from phri_data.tasks.features import KEEPOUT_RADIUS_M, LAPTOP_CENTER_WORLD_M, PoseCost
 
 F64 = NDArray[np.float64]
 ALL = HUMANS.names()
@@ -388,3 +389,62 @@ def test_the_integral_part_pushes_harder_while_the_robot_resists() -> None:
         rollout(HUMANS.get("oracle")(integral_gain_1_s=0.0), 0, OFFSET),
         rollout(HUMANS.get("oracle")(), 0, OFFSET),
     )
+
+
+def _rollout_on(path: PreferredPath, human: HumanModel, offset_m: F64, n_blocks: int = 20) -> F64:
+    sampler = PathSampler(path)
+    human.reset(path, np.random.default_rng(0))
+    d = human.params.reaction_delay_s
+    out = []
+    for b in range(n_blocks):
+        t = 0.5 + (b * BLOCK + np.arange(BLOCK)) * DT
+        p, q = sampler.pose(t - d)
+        v, w = sampler.velocity(t - d)
+        out.append(human.wrench(t, p + offset_m, q, v, w))
+    return np.concatenate(out)
+
+
+@pytest.mark.parametrize(
+    ("acceptance", "offset_z_m", "pushes"),
+    [
+        (0.0, -0.15, True),  # wants its own path: pushes a robot that is lower, i.e. better
+        (1.0, -0.15, False),  # accepts any pose no worse by its objective
+        (1.0, 0.15, True),  # a higher robot is worse: pushed whatever the acceptance
+        (0.5, -0.15, True),  # seen as 0.075 m, above the 0.05 m threshold
+        (0.5, -0.08, False),  # seen as 0.04 m, below it
+    ],
+)
+def test_acceptance_spares_a_robot_that_is_no_worse_by_the_objective(
+    acceptance: float, offset_z_m: float, pushes: bool
+) -> None:
+    """The objective is the table task's (cost = EE height): lower is better."""
+    base = make_path()
+    path = dataclasses.replace(base, pose_cost=PoseCost(("efficiency", "table"), (1.0, 1.0)))
+    human = HUMANS.get("oracle")(acceptance=acceptance)
+    wrench = _rollout_on(path, human, np.array([0.0, 0.0, offset_z_m]))
+    assert bool(np.abs(wrench).max() > 0.0) is pushes
+    if pushes:  # toward the preferred path, as without acceptance
+        assert np.sign(wrench[np.abs(wrench[:, 2]).argmax(), 2]) == -np.sign(offset_z_m)
+
+
+def test_acceptance_needs_a_pose_cost() -> None:
+    """Without the task's objective (collaborative tasks) acceptance changes nothing."""
+    offset = np.array([0.0, 0.0, -0.15])
+    with_it = _rollout_on(make_path(), HUMANS.get("oracle")(acceptance=1.0), offset)
+    without = _rollout_on(make_path(), HUMANS.get("oracle")(), offset)
+    assert np.array_equal(with_it, without) and np.abs(without).max() > 0.0
+
+
+def test_pose_cost_is_the_per_waypoint_feature_term() -> None:
+    up = np.array([[0.0, -np.sqrt(0.5), 0.0, np.sqrt(0.5)]])  # EE x-axis along world z
+    level = np.array([[0.0, 0.0, 0.0, 1.0]])  # EE x-axis along world x
+    pos = np.array([[LAPTOP_CENTER_WORLD_M[0] + 0.1, LAPTOP_CENTER_WORLD_M[1], 0.3]])
+    cup = PoseCost(("efficiency", "cup"), (1.0, 2.0))
+    assert cup(pos, up)[0] == pytest.approx(0.0, abs=1e-12)
+    assert cup(pos, level)[0] == pytest.approx(2.0)
+    laptop = PoseCost(("efficiency", "laptop"), (1.0, 10.0))
+    assert laptop(pos, level)[0] == pytest.approx(10.0 * (KEEPOUT_RADIUS_M - 0.1))
+    table = PoseCost(("efficiency", "cup", "table"), (1.0, 0.0, 3.0))
+    assert table(pos, level)[0] == pytest.approx(0.9)
+    with pytest.raises(TaskError, match="do not match"):
+        PoseCost(("efficiency", "cup"), (1.0,))
