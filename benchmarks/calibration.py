@@ -20,8 +20,8 @@ from pathlib import Path
 
 from phri_data.calibration.fit import CalibrationRequest, Population, calibrate
 from phri_data.calibration.sessions import simulate
-from phri_data.datasets.executors import make_executor
-from phri_data.datasets.importers.run import import_study
+from phri_data.executors import make_executor
+from phri_data.importers.run import import_study
 
 TASKS = ("cup", "table", "laptop")
 

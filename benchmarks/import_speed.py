@@ -2,7 +2,7 @@
 
 In one process (one core, one BLAS thread): first times simply parsing every CSV of the folder
 with numpy (each file read and split into float arrays; the floor any importer pays), then the
-whole import (`phri_data.datasets.importers.run.import_study`: parse and check every file,
+whole import (`phri_data.importers.run.import_study`: parse and check every file,
 the twin's forward kinematics of every sample, MCAP with /tf on every row, Parquet tables,
 metrics including the planner runs that final regret and regret need, the manifest), median of
 ``--repeats``. Prints both times, their ratio (import / parse), sessions per second, and how
@@ -30,8 +30,8 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from phri_data.datasets.importers.run import import_study  # noqa: E402
-from phri_data.datasets.importers.session import TaskModel  # noqa: E402
+from phri_data.importers.run import import_study  # noqa: E402
+from phri_data.importers.session import TaskModel  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 

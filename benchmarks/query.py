@@ -32,10 +32,10 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.dataset as pds
 
-from phri_data.datasets.manifest import write_manifest
 from phri_data.datasets.sql import EFFORT_PER_LEARNER_AND_TASK, run_query
-from phri_data.recorders.tables import STEPS_SCHEMA, write_parquet
 from phri_data.schema.sessions import SESSIONS_SCHEMA
+from phri_data.store.manifest import write_manifest
+from phri_data.store.tables import STEPS_SCHEMA, write_parquet
 
 TARGET_RATIO = 0.05
 TASKS = ("cup", "table", "laptop", "human", "transport", "reach")

@@ -48,8 +48,8 @@ def missing_tool_fixture() -> Callable[[str], NoReturn]:
 def corl_small(shared_datasets: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A small real CoRL 2017 import: participants 0–2, cup and table, both conditions (24
     sessions)."""
-    from phri_data.datasets.importers import IMPORTERS
-    from phri_data.datasets.importers.run import import_study
+    from phri_data.importers import IMPORTERS
+    from phri_data.importers.run import import_study
 
     out = tmp_path_factory.mktemp("corl-small") / "ds"
     import_study(

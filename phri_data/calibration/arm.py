@@ -31,9 +31,9 @@ import numpy as np
 from mujoco import rollout
 from numpy.typing import NDArray
 
-from phri_data.datasets.importers.base import StudySession
-from phri_data.datasets.importers.session import STUDY_TORQUE_SIGN
 from phri_data.errors import ConfigError
+from phri_data.importers.base import StudySession
+from phri_data.importers.session import STUDY_TORQUE_SIGN
 from phri_data.planning.study_planner import upsample
 from phri_data.robot.description import STUDY_JOINT_OFFSET_RAD
 from phri_data.robot.world import PHYSICS_DT_S, ArmWorld, ImpedanceGains

@@ -137,8 +137,8 @@ def calibrate(
     ``start``: values to start from (e.g. an earlier fit), with step `START_SIGMA0`.
 
     The caller writes the parameter file and report (`phri_data.calibration.report`)."""
-    from phri_data.datasets.executors import make_executor
     from phri_data.datasets.reader import open_dataset
+    from phri_data.executors import make_executor
     from phri_data.humans.base import HUMANS
 
     check_request(request)
@@ -287,8 +287,8 @@ def check_human(
 ) -> Validation:
     """No fit: simulate every condition of the dataset's tasks with the human `request.human`
     at `params` (e.g. a human-parameter file fitted on another study) and compare."""
-    from phri_data.datasets.executors import make_executor
     from phri_data.datasets.reader import open_dataset
+    from phri_data.executors import make_executor
 
     check_request(request)
     executor = make_executor(request.executor, request.jobs)

@@ -21,8 +21,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Final
 
-from phri_data.datasets.atomic import atomic_write_bytes
 from phri_data.errors import ConfigError
+from phri_data.store.atomic import atomic_write_bytes
 
 JOURNAL_NAME: Final = "journal.jsonl"
 

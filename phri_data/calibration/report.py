@@ -30,8 +30,8 @@ from phri_data.calibration.fit import CalibrationResult
 from phri_data.calibration.loss import FORCE_LIMIT_SHARE_MAX, PATH_RATIO_MAX
 from phri_data.calibration.twins import Twin
 from phri_data.calibration.validate import Validation, validation_lines
-from phri_data.datasets.atomic import atomic_path, atomic_write_bytes
 from phri_data.humans.params_file import HumanParamsFile
+from phri_data.store.atomic import atomic_path, atomic_write_bytes
 
 PARAMS_NAME: Final = "human_params.json"
 REPORT_NAME: Final = "report.md"

@@ -51,7 +51,7 @@ def real_sessions(
     """The participant sessions of `dataset` in `condition` (e.g. "A"; None: every condition),
     of `tasks` (None: every task they cover), in dataset order; ConfigError naming the dataset
     when none match."""
-    from phri_data.recorders.tables import read_rows_table
+    from phri_data.store.tables import read_rows_table
 
     where = dataset.sessions_table
     rows = [e.row for e in dataset if e.row is not None]
@@ -143,7 +143,7 @@ class SimulationJob:
 
 def simulate(job: SimulationJob) -> dict[str, Any]:
     """Run `job` in memory; its behaviour metrics and `DIAGNOSTICS` in one dict."""
-    from phri_data.evaluators import metrics as scores
+    from phri_data import metrics as scores
     from phri_data.recorders.config import SessionConfig, simulation_arm
     from phri_data.recorders.session import run_session
     from phri_data.tasks import TASKS

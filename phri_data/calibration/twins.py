@@ -36,9 +36,9 @@ from phri_data.calibration.journal import JOURNAL_NAME, Journal
 from phri_data.calibration.loss import MetricDistance
 from phri_data.calibration.sessions import metrics_by_task, real_sessions
 from phri_data.calibration.space import FIT_RANGES, fit_space
-from phri_data.datasets.atomic import atomic_write_bytes
 from phri_data.errors import ConfigError
 from phri_data.humans.params_file import TWINS_FORMAT, HumanParamsFile
+from phri_data.store.atomic import atomic_write_bytes
 
 TWINS_INDEX: Final = "twins.json"
 FIXED: Final = (("participant_spread", 0.0),)
@@ -64,8 +64,8 @@ def calibrate_twins(
 ) -> list[Twin]:
     """Fit a twin per participant of `request.condition` (module docstring); writes each twin's
     file as it finishes and ``twins.json`` at the end."""
-    from phri_data.datasets.executors import make_executor
     from phri_data.datasets.reader import open_dataset
+    from phri_data.executors import make_executor
     from phri_data.humans.base import HUMANS
 
     check_request(request)

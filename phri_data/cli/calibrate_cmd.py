@@ -7,8 +7,8 @@ from typing import TYPE_CHECKING
 
 import typer
 
-from phri_data.datasets.executors import MAX_JOBS
 from phri_data.errors import ConfigError
+from phri_data.executors import MAX_JOBS
 
 if TYPE_CHECKING:
     from phri_data.calibration.fit import CalibrationRequest

@@ -161,7 +161,7 @@ def sql(
         _check_parquet_out(parquet, dataset, overwrite)
     table = run_query(dataset, query)
     if parquet is not None:
-        from phri_data.recorders.tables import write_parquet
+        from phri_data.store.tables import write_parquet
 
         write_parquet(parquet, table)
         typer.echo(f"wrote {table.num_rows} rows to {parquet}")

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import typer
 
-from phri_data.datasets.executors import MAX_JOBS
 from phri_data.errors import ConfigError
+from phri_data.executors import MAX_JOBS
 from phri_data.recorders.config import MAX_SESSIONS
 
 HELP = """Record a demo dataset, summarise it, and run the CoRL 2017 scientific check.
@@ -66,9 +66,9 @@ def demo(
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
     from phri_data.cli.progress import progress_bar
-    from phri_data.datasets.executors import make_executor
     from phri_data.datasets.query import summarize_effort
     from phri_data.evaluators.scientific_check import HUMAN, run_scientific_check
+    from phri_data.executors import make_executor
     from phri_data.recorders.config import RecordConfig
     from phri_data.recorders.record import record_dataset
 
@@ -106,9 +106,9 @@ def demo(
 def _study_logs_section(out: Path, folder: Path | None, quiet: bool) -> None:
     """Import the CoRL 2017 cup/table/laptop logs (+ references) and print their table."""
     from phri_data.cli.progress import progress_bar
-    from phri_data.datasets.importers import IMPORTERS
-    from phri_data.datasets.importers.run import import_study
-    from phri_data.datasets.importers.summary import CORL_TASKS, corl_table, default_corl_folder
+    from phri_data.importers import IMPORTERS
+    from phri_data.importers.run import import_study
+    from phri_data.importers.summary import CORL_TASKS, corl_table, default_corl_folder
 
     source = folder if folder is not None else default_corl_folder()
     typer.echo("")

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import typer
 
-from phri_data.datasets.executors import MAX_JOBS
 from phri_data.errors import ConfigError
+from phri_data.executors import MAX_JOBS
 
 HELP = """Score learners on every session of a dataset (docs/metrics.md): metrics, statistics, a Markdown report and plots.
 

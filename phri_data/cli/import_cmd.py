@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from phri_data.datasets.executors import MAX_JOBS
+from phri_data.executors import MAX_JOBS
 
 HELP = """Import real study logs (CoRL 2017 / HRI 2018 Jaco studies) as a phri-data dataset.
 
@@ -42,9 +42,9 @@ def import_logs(
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
     from phri_data.cli.progress import progress_bar
-    from phri_data.datasets.executors import make_executor
-    from phri_data.datasets.importers import IMPORTERS, REFERENCE
-    from phri_data.datasets.importers.run import import_study
+    from phri_data.executors import make_executor
+    from phri_data.importers import IMPORTERS, REFERENCE
+    from phri_data.importers.run import import_study
 
     factory = IMPORTERS.get(importer)
     make_executor(executor, jobs)  # a bad --executor / --jobs fails before the progress bar

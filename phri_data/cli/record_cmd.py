@@ -7,8 +7,8 @@ from pathlib import Path
 
 import typer
 
-from phri_data.datasets.executors import MAX_JOBS
 from phri_data.errors import ConfigError
+from phri_data.executors import MAX_JOBS
 from phri_data.recorders.config import BLOCK_S, MAX_DURATION_S, MAX_SESSIONS
 
 HELP = """Simulate pHRI sessions (MuJoCo arm, simulated human, online learner) into a dataset.
@@ -137,7 +137,7 @@ def record(
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
     from phri_data.cli.progress import progress_bar
-    from phri_data.datasets.executors import make_executor
+    from phri_data.executors import make_executor
     from phri_data.recorders.config import RecordConfig
     from phri_data.recorders.record import record_dataset
 

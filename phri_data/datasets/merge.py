@@ -37,7 +37,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
 
-from phri_data.datasets.atomic import fsync_dir, temporary_path
 from phri_data.datasets.integrity.checks import CheckedDataset, mcap_rel, open_checked, steps_rel
 from phri_data.datasets.reader import parse_session_config
 from phri_data.datasets.subset import Part, ProgressCallback, check_output_dir, write_subset
@@ -45,6 +44,7 @@ from phri_data.errors import ConfigError, DatasetError
 from phri_data.faults import Faults, Stage
 from phri_data.provenance import combine, version_difference
 from phri_data.recorders.config import simulated_participant
+from phri_data.store.atomic import fsync_dir, temporary_path
 
 SPLIT_KEYS: Final = ("task", "learner", "participant")
 _SAFE: Final = re.compile(r"[^A-Za-z0-9_.-]")

@@ -32,17 +32,17 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from phri_data.datasets.manifest import MANIFEST_NAME, Manifest, read_manifest
 from phri_data.errors import ConfigError, DatasetError, PhriDataError
 from phri_data.recorders.config import SessionConfig, session_config_from_dict
-from phri_data.recorders.dataset_tables import SESSIONS_TABLE
-from phri_data.recorders.tables import (
+from phri_data.schema.records import StepBlock
+from phri_data.store.dataset_tables import SESSIONS_TABLE
+from phri_data.store.manifest import MANIFEST_NAME, Manifest, read_manifest
+from phri_data.store.tables import (
     STEPS_SCHEMA,
     read_parquet,
     read_steps_table,
     steps_table_path,
 )
-from phri_data.schema.records import StepBlock
 
 REQUIRED_COLUMNS: Final = ("session_id", "task")
 """Columns of sessions.parquet every evaluation needs (others are optional, e.g. on imports)."""

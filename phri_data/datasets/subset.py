@@ -23,17 +23,17 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from phri_data.datasets.atomic import fsync_dir, temporary_path
 from phri_data.datasets.integrity.checks import (
     ROW_TABLES,
     CheckedDataset,
     mcap_rel,
     steps_rel,
 )
-from phri_data.datasets.manifest import MANIFEST_NAME, FileEntry, write_manifest
 from phri_data.errors import ConfigError, DatasetError
 from phri_data.faults import NO_FAULTS, Faults, Stage
-from phri_data.recorders.tables import write_parquet
+from phri_data.store.atomic import fsync_dir, temporary_path
+from phri_data.store.manifest import MANIFEST_NAME, FileEntry, write_manifest
+from phri_data.store.tables import write_parquet
 
 ProgressCallback = Callable[[int, int], None]
 

@@ -15,8 +15,8 @@ import dataclasses
 
 import numpy as np
 
+from phri_data import metrics
 from phri_data.errors import EvaluationError
-from phri_data.evaluators import metrics
 from phri_data.evaluators.replay import ScoredRun
 from phri_data.recorders.config import SessionConfig
 

@@ -12,7 +12,7 @@ Steps, in this order (nothing is written before step 5, so a failed run writes n
 3. one job per (session × learner); a learner that does not apply to the session's task kind
    (``learner.applies_to``) gets a ``not-applicable`` row with null metrics instead of a job.
    Imported study sessions replay their logged ~10 Hz rows (``EvalJob.logged``);
-4. run the jobs on an executor (`phri_data.datasets.executors`: in-process for ``jobs = 1``,
+4. run the jobs on an executor (`phri_data.executors`: in-process for ``jobs = 1``,
    a spawned local process pool, or Ray); results come back in job order, so every output is
    byte-identical for any ``jobs`` and executor;
 5. statistics, then ``metrics.parquet``, ``thetas.parquet``, ``summary.parquet``, PNG plots,
@@ -31,12 +31,10 @@ from typing import Any
 
 import numpy as np
 
-from phri_data.datasets.executors import make_executor
 from phri_data.datasets.reader import Dataset, check_config, open_dataset
 from phri_data.errors import DatasetError, EvaluationError, PhriDataError
 from phri_data.evaluators import outputs, study_agreement
 from phri_data.evaluators.jobs import MODES, EvalJob, JobOutcome, run_job
-from phri_data.evaluators.metrics import METRIC_COLUMNS
 from phri_data.evaluators.plots import PLOT_METRICS, metric_plot, theta_plot
 from phri_data.evaluators.report import ReportInput, render_report
 from phri_data.evaluators.statistics import N_RESAMPLES, summary_rows
@@ -54,6 +52,8 @@ from phri_data.evaluators.tables import (
     THETAS_SCHEMA,
 )
 from phri_data.evaluators.twins import render_twins, twin_rows
+from phri_data.executors import make_executor
+from phri_data.metrics import METRIC_COLUMNS
 
 ProgressCallback = Callable[[int, int], None]
 BASELINE = "none"

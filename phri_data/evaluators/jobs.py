@@ -10,7 +10,7 @@ child 3 of ``numpy.random.SeedSequence([seed, index])`` (`phri_data.recorders.se
 stochastic learner replayed on its own session sees the same random numbers it saw online.
 
 Imported study logs (sessions.parquet ``source`` other than ``"simulation"``,
-`phri_data.datasets.importers`): their steps rows are the logged ~10 Hz samples themselves,
+`phri_data.importers`): their steps rows are the logged ~10 Hz samples themselves,
 so replay feeds one observation per row (`phri_data.learners.observations.logged_samples`).
 """
 
@@ -27,10 +27,10 @@ from phri_data.errors import PhriDataError
 from phri_data.evaluators.replay import ScoredRun
 
 if TYPE_CHECKING:
-    from phri_data.datasets.mcapfile.decode import DecodedSession
     from phri_data.learners.base import LearnerContext, Observation
     from phri_data.learners.profiles import SessionLog
     from phri_data.schema.records import StepBlock
+    from phri_data.store.mcapfile.decode import DecodedSession
 
 MODES: Final = ("replay", "closed-loop")
 """Evaluation modes (docs/metrics.md)."""
@@ -129,8 +129,8 @@ def _study_log(job: EvalJob) -> DecodedSession | None:
     follows the session's log. None otherwise."""
     if not (job.logged and job.mcap_path):
         return None
-    from phri_data.datasets.mcapfile.decode import decode_session
     from phri_data.learners.profiles import PROFILES
+    from phri_data.store.mcapfile.decode import decode_session
 
     if job.learner != job.condition and not PROFILES.get(job.profile).follows_logs:
         return None
@@ -217,9 +217,9 @@ def _replay_inputs(job: EvalJob, log: DecodedSession | None) -> ReplayInputs:
     from phri_data.learners.context import build_learner_context
     from phri_data.learners.observations import interaction_samples, logged_samples
     from phri_data.learners.profiles import PROFILES
-    from phri_data.recorders.tables import read_steps_table
     from phri_data.robot.kinematics import ArmKinematics
     from phri_data.robot.world import PHYSICS_DT_S
+    from phri_data.store.tables import read_steps_table
     from phri_data.tasks import TASKS
 
     block_s = 0.1

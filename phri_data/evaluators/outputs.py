@@ -27,12 +27,12 @@ from pathlib import Path
 from typing import Any, Final
 
 from phri_data import __version__
-from phri_data.datasets.atomic import atomic_write_bytes
-from phri_data.datasets.manifest import sha256_file
 from phri_data.errors import EvaluationError
 from phri_data.provenance import FIELD as PROVENANCE
 from phri_data.provenance import current_provenance
-from phri_data.recorders.tables import write_rows_table
+from phri_data.store.atomic import atomic_write_bytes
+from phri_data.store.manifest import sha256_file
+from phri_data.store.tables import write_rows_table
 
 MARKER: Final = "evaluation.json"
 METRICS_FILE: Final = "metrics.parquet"

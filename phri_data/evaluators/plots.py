@@ -23,7 +23,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
-from phri_data.datasets.atomic import atomic_path
+from phri_data.store.atomic import atomic_path
 
 Array = NDArray[np.float64]
 

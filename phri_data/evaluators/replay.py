@@ -24,7 +24,7 @@ from typing import Any, Final
 import numpy as np
 from numpy.typing import NDArray
 
-from phri_data.evaluators import metrics
+from phri_data import metrics
 from phri_data.learners.base import Learner, LearnerContext, Observation
 from phri_data.planning.trajectory import Trajectory
 

@@ -205,10 +205,10 @@ def run_scientific_check(
     """Record `participants` ``none`` sessions per task into ``work_dir/dataset``, evaluate
     ``map`` and ``none`` closed-loop into ``work_dir/evaluation`` and check them (module
     docstring); also writes ``work_dir/scientific_check.md``. `work_dir` must be new or empty."""
-    from phri_data.datasets.atomic import atomic_write_bytes
     from phri_data.evaluators.evaluate import evaluate
     from phri_data.recorders.config import RecordConfig
     from phri_data.recorders.record import record_dataset
+    from phri_data.store.atomic import atomic_write_bytes
 
     root = Path(work_dir)
     dataset_dir, eval_dir = root / "dataset", root / "evaluation"

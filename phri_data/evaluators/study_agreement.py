@@ -33,8 +33,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:
-    from phri_data.datasets.mcapfile.decode import DecodedSession
     from phri_data.learners.base import Learner, LearnerContext, Observation
+    from phri_data.store.mcapfile.decode import DecodedSession
 
 Array = NDArray[np.float64]
 

@@ -1,6 +1,6 @@
 """Replay on imported study logs: how each learner compares with what the study's robot learned.
 
-An imported session (`phri_data.datasets.importers`, ``source`` other than ``"simulation"``)
+An imported session (`phri_data.importers`, ``source`` other than ``"simulation"``)
 stores the weights the study robot actually learned online: ``theta_final`` (the last logged
 estimate) and its ``final_regret``, scored by the importer with the same
 `phri_data.evaluators.replay.theta_scores` that scores a replayed learner. `comparison_rows`
@@ -27,7 +27,7 @@ import numpy as np
 
 SIMULATION: Final = "simulation"
 REFERENCE_HUMAN: Final = "reference"
-"""``human`` of an imported reference session (`phri_data.datasets.importers.base.REFERENCE`)."""
+"""``human`` of an imported reference session (`phri_data.importers.base.REFERENCE`)."""
 
 
 def is_logged(row: Mapping[str, Any] | None) -> bool:

@@ -17,7 +17,7 @@ from typing import Final
 
 import pyarrow as pa
 
-from phri_data.evaluators.metrics import KEY_COLUMNS, METRIC_COLUMNS
+from phri_data.metrics import KEY_COLUMNS, METRIC_COLUMNS
 
 STATUS_OK: Final = "ok"
 STATUS_NOT_APPLICABLE: Final = "not-applicable"

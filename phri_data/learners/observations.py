@@ -9,7 +9,7 @@ component with |τ̄_H,j| at or below the joint's threshold (`INTERACTION_THRESH
 sums, the cleaned torque, as in the studies (`clean_torque`). The joint state is the one at the
 end of the block (`interaction_sample`, `interaction_samples`).
 
-Imported study logs (~10 Hz, `phri_data.datasets.importers`). Their steps rows *are* the logged
+Imported study logs (~10 Hz, `phri_data.importers`). Their steps rows *are* the logged
 samples: tracked joint angles and the study's interaction samples, whose torques the study
 already thresholded (it logged only samples in which it detected an interaction, with the
 torques below its threshold zeroed). `logged_samples` makes one Observation per row, at the

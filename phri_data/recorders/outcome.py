@@ -6,12 +6,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from phri_data.datasets.manifest import sha256_file
 from phri_data.errors import PhriDataError
 from phri_data.faults import NO_FAULTS, Faults
 from phri_data.recorders.config import SessionConfig
-from phri_data.recorders.dataset_tables import correction_rows, plan_rows
-from phri_data.recorders.tables import write_steps_table
+from phri_data.store.dataset_tables import correction_rows, plan_rows
+from phri_data.store.manifest import sha256_file
+from phri_data.store.tables import write_steps_table
 
 
 @dataclass(frozen=True)

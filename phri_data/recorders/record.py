@@ -20,14 +20,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from phri_data.datasets.executors import make_executor
-from phri_data.datasets.manifest import sha256_file, write_manifest
 from phri_data.errors import ConfigError, RecorderError
+from phri_data.executors import make_executor
 from phri_data.faults import Faults
 from phri_data.provenance import current_provenance
 from phri_data.recorders.config import RecordConfig, SessionConfig
-from phri_data.recorders.dataset_tables import write_dataset_tables
 from phri_data.recorders.outcome import SessionOutcome, record_session
+from phri_data.store.dataset_tables import write_dataset_tables
+from phri_data.store.manifest import sha256_file, write_manifest
 
 ProgressCallback = Callable[[int, int], None]
 
@@ -78,7 +78,7 @@ def record_dataset(
     faults: Faults | None = None,
 ) -> RecordResult:
     """Record every session of `configs` into the dataset `out_dir`, the sessions running on
-    `executor` (`phri_data.datasets.executors.EXECUTORS`) with `jobs` at a time.
+    `executor` (`phri_data.executors.EXECUTORS`) with `jobs` at a time.
     ``faults``: crash-test stages (`phri_data.faults`; default: from ``PHRI_FAULT``)."""
     runner = make_executor(executor, jobs)  # unknown name or bad jobs: fail before writing
     faults = Faults.from_env() if faults is None else faults

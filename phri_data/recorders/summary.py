@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from phri_data.evaluators import metrics
+from phri_data import metrics
 from phri_data.learners.base import Learner, Observation
 from phri_data.planning.trajectory import Trajectory
 from phri_data.recorders.config import simulated_participant

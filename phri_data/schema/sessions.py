@@ -1,6 +1,6 @@
 """Arrow schema of ``tables/sessions.parquet``: one row per session (docs/format.md).
 
-Metric columns carry the fixed names of docs/metrics.md (`phri_data.evaluators.metrics`):
+Metric columns carry the fixed names of docs/metrics.md (`phri_data.metrics`):
 the logged session's own values, computed by the recorder (or importer) from what happened.
 Human-model parameters are one JSON column (``human_params_json``) because models differ;
 DuckDB reads it with ``json_extract``. ``config_json`` is the resolved `SessionConfig` (the

@@ -1,9 +1,9 @@
 """Build the Rerun recording (.rrd) of one session MCAP (`build_rrd`).
 
 1. A file without its footer (a killed recorder) is first rebuilt with every readable message
-   into a temporary indexed MCAP (`phri_data.datasets.mcapfile.recovery.recover_mcap`): Rerun's
+   into a temporary indexed MCAP (`phri_data.store.mcapfile.recovery.recover_mcap`): Rerun's
    importer alone turns such a file into an empty recording that exits 0. The (rebuilt) file
-   is then scanned once for the viewer's topics (`phri_data.datasets.mcapfile.scan`).
+   is then scanned once for the viewer's topics (`phri_data.store.mcapfile.scan`).
 2. Rerun's own MCAP importer (``log_file_from_path``, the same code as ``rerun mcap convert``)
    brings the robot from ``/robot_description`` + ``/tf``, the EE pose and the joint plots.
 3. `phri_data.viz.layers` adds force arrows, the hand and its prediction, the paths, the task
@@ -21,9 +21,9 @@ from typing import Final
 
 import rerun as rr
 
-from phri_data.datasets.mcapfile.recovery import RecoveryReport, recover_mcap
-from phri_data.datasets.mcapfile.scan import has_footer, scan_mcap
 from phri_data.errors import PhriDataError, ViewerError
+from phri_data.store.mcapfile.recovery import RecoveryReport, recover_mcap
+from phri_data.store.mcapfile.scan import has_footer, scan_mcap
 from phri_data.tasks.base import Scene
 from phri_data.viz import layers
 from phri_data.viz.blueprint import default_blueprint

@@ -22,11 +22,11 @@ from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
 from numpy.typing import NDArray
 
-from phri_data.datasets.mcapfile.scan import McapScan
 from phri_data.errors import ViewerError
 from phri_data.robot.description import JOINT_NAMES
 from phri_data.schema import cdr
 from phri_data.schema.topics import WORLD_FRAME
+from phri_data.store.mcapfile.scan import McapScan
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]

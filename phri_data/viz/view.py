@@ -29,10 +29,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Final
 
-from phri_data.datasets.atomic import atomic_path
 from phri_data.datasets.integrity.checks import mcap_rel
 from phri_data.datasets.reader import open_dataset
 from phri_data.errors import ViewerError
+from phri_data.store.atomic import atomic_path
 from phri_data.viz.recording import RrdResult, build_rrd
 
 LOCALHOST: Final = "127.0.0.1"

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from phri_data.calibration.arm import fit_arm_response, planned_joint_path, replay_arm
-from phri_data.datasets.importers.base import StudySession
-from phri_data.datasets.importers.iact_corl2017 import IactCorl2017
 from phri_data.errors import ConfigError
+from phri_data.importers.base import StudySession
+from phri_data.importers.iact_corl2017 import IactCorl2017
 from phri_data.robot import world
 from phri_data.robot.world import ImpedanceGains, arm_gains, jaco_admittance_gains
 

@@ -26,10 +26,10 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from phri_data.datasets.manifest import sha256_file
 from phri_data.recorders.config import RecordConfig
 from phri_data.recorders.record import record_dataset
 from phri_data.schema.records import FORMAT_VERSION
+from phri_data.store.manifest import sha256_file
 
 SESSIONS = ("cup-none-rational-s0-0000", "cup-none-rational-s0-0001")
 S0, S1 = SESSIONS

@@ -13,8 +13,8 @@ from corpus_source import small_source
 
 from phri_data.datasets.integrity.repair import repair_dataset
 from phri_data.datasets.integrity.verify import verify_dataset
-from phri_data.datasets.mcapfile.check import check_mcap
-from phri_data.datasets.mcapfile.scan import scan_mcap
+from phri_data.store.mcapfile.check import check_mcap
+from phri_data.store.mcapfile.scan import scan_mcap
 
 REL = f"sessions/{S1}.mcap"
 EXPECT = {

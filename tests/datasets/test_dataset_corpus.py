@@ -15,9 +15,9 @@ from corpus_source import small_source
 from phri_data.cli.main import main
 from phri_data.datasets.integrity.repair import repair_dataset
 from phri_data.datasets.integrity.verify import verify_dataset
-from phri_data.datasets.mcapfile.check import check_mcap
 from phri_data.errors import DatasetError
 from phri_data.schema.records import FORMAT_VERSION
+from phri_data.store.mcapfile.check import check_mcap
 
 NAMES = sorted(CASES)
 

@@ -24,11 +24,11 @@ from hypothesis import strategies as st
 from phri_data.datasets.integrity.checks import open_checked
 from phri_data.datasets.integrity.manifest_check import lenient_manifest
 from phri_data.datasets.integrity.verify import EXPECTED_TOPICS
-from phri_data.datasets.manifest import read_manifest
-from phri_data.datasets.mcapfile.check import check_mcap
-from phri_data.datasets.mcapfile.decode import decode_session
-from phri_data.datasets.mcapfile.recovery import recover_mcap
 from phri_data.errors import PhriDataError
+from phri_data.store.manifest import read_manifest
+from phri_data.store.mcapfile.check import check_mcap
+from phri_data.store.mcapfile.decode import decode_session
+from phri_data.store.mcapfile.recovery import recover_mcap
 
 FUZZ = settings(
     max_examples=60,
@@ -144,7 +144,7 @@ ATHERIS_HARNESS = textwrap.dedent(
     import mcap.reader, numpy, zstandard  # imported first: only phri_data is instrumented
     import atheris
     with atheris.instrument_imports(include=["phri_data.datasets"]):
-        from phri_data.datasets.mcapfile.check import check_mcap
+        from phri_data.store.mcapfile.check import check_mcap
         from phri_data.errors import PhriDataError
 
     def one(data: bytes) -> None:

@@ -15,7 +15,6 @@ from phri_data.cli.main import main
 from phri_data.datasets.info import dataset_info, info_lines
 from phri_data.datasets.integrity.repair import repair_dataset
 from phri_data.datasets.integrity.verify import verify_dataset
-from phri_data.datasets.manifest import read_manifest
 from phri_data.datasets.merge import merge_datasets, split_dataset
 from phri_data.datasets.reader import open_dataset
 from phri_data.errors import DatasetError
@@ -27,6 +26,7 @@ from phri_data.provenance import (
     provenance_problem,
     version_difference,
 )
+from phri_data.store.manifest import read_manifest
 
 OLD_NUMPY = {"python": "3.11.0", "packages": {**current_provenance()["packages"], "numpy": "1.0.0"}}
 """The running install's entry with another numpy (as if recorded elsewhere)."""

@@ -11,13 +11,13 @@ import pyarrow.parquet as pq
 import pytest
 from bad_corpus import S0, S1, rehash, set_value, tree_hashes
 
-from phri_data.datasets import manifest as mf
 from phri_data.datasets.info import dataset_info, info_lines
 from phri_data.datasets.integrity.verify import verify_dataset
 from phri_data.datasets.merge import merge_datasets, split_dataset, split_key
 from phri_data.datasets.sql import EFFORT_PER_LEARNER_AND_TASK, format_table, run_query
 from phri_data.errors import ConfigError, DatasetError
 from phri_data.schema.records import FORMAT_VERSION
+from phri_data.store import manifest as mf
 
 
 def test_info_summarises_without_opening_mcaps(small: Path, tmp_path: Path) -> None:

@@ -18,9 +18,9 @@ from phri_data.datasets.integrity.regenerate import (
 )
 from phri_data.datasets.integrity.repair import repair_dataset
 from phri_data.datasets.integrity.verify import verify_dataset
-from phri_data.datasets.mcapfile.decode import decode_session
 from phri_data.errors import DatasetError
-from phri_data.recorders.tables import (
+from phri_data.store.mcapfile.decode import decode_session
+from phri_data.store.tables import (
     CORRECTIONS_SCHEMA,
     PLANS_SCHEMA,
     read_steps_table,

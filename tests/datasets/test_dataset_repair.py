@@ -17,8 +17,8 @@ from mcap.reader import make_reader
 
 from phri_data.datasets.integrity.repair import repair_dataset
 from phri_data.datasets.integrity.verify import verify_dataset
-from phri_data.datasets.mcapfile.check import check_mcap
 from phri_data.errors import DatasetError
+from phri_data.store.mcapfile.check import check_mcap
 
 
 @pytest.fixture(scope="module")

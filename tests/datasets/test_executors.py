@@ -14,9 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from phri_data.datasets.executors import EXECUTORS, make_executor
 from phri_data.errors import ConfigError, RegistryError
 from phri_data.evaluators.evaluate import evaluate
+from phri_data.executors import EXECUTORS, make_executor
 from phri_data.recorders.config import RecordConfig
 from phri_data.recorders.record import record_dataset
 
@@ -78,7 +78,7 @@ def test_ray_record_and_evaluate_equal_process_bytes(tmp_path: Path) -> None:
 @pytest.mark.slow
 def test_ray_import_equals_process_bytes(tmp_path: Path, shared_datasets: Path) -> None:
     pytest.importorskip("ray")
-    from phri_data.datasets.importers.run import import_study
+    from phri_data.importers.run import import_study
 
     trees = {}
     for executor, jobs in (("process", 1), ("ray", 2)):

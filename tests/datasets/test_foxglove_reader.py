@@ -27,7 +27,7 @@ from chunk_damage import DAMAGE
 from phri_data.cli.main import main
 from phri_data.datasets.integrity.repair import repair_dataset
 from phri_data.datasets.integrity.verify import verify_dataset
-from phri_data.datasets.mcapfile.scan import scan_mcap
+from phri_data.store.mcapfile.scan import scan_mcap
 
 FOXGLOVE = Path(__file__).resolve().parents[1] / "foxglove"
 SCRIPT = FOXGLOVE / "read_mcap.mjs"

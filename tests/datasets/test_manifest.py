@@ -10,10 +10,10 @@ from typing import Any
 import pytest
 
 from phri_data import __version__
-from phri_data.datasets import manifest as mf
-from phri_data.datasets.atomic import atomic_write_bytes, is_temporary, temporary_path
 from phri_data.errors import DatasetError
 from phri_data.schema.records import FORMAT_VERSION
+from phri_data.store import manifest as mf
+from phri_data.store.atomic import atomic_write_bytes, is_temporary, temporary_path
 
 
 @pytest.fixture

@@ -11,9 +11,9 @@ from mcap.records import Message
 from mcap.stream_reader import StreamReader
 
 from phri_data.datasets.integrity.verify import EXPECTED_TOPICS
-from phri_data.datasets.mcapfile.check import check_mcap
-from phri_data.datasets.mcapfile.recovery import RECOVERY_METADATA, recover_mcap
 from phri_data.errors import DatasetError
+from phri_data.store.mcapfile.check import check_mcap
+from phri_data.store.mcapfile.recovery import RECOVERY_METADATA, recover_mcap
 
 Msg = tuple[str, int, int, bytes]
 

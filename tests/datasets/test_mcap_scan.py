@@ -9,8 +9,8 @@ import pytest
 from mcap.reader import make_reader
 
 from phri_data.cli.main import main
-from phri_data.datasets.mcapfile.scan import has_footer, scan_mcap
 from phri_data.errors import DatasetError
+from phri_data.store.mcapfile.scan import has_footer, scan_mcap
 
 
 @pytest.fixture(scope="module")

@@ -13,7 +13,7 @@ import pytest
 from helpers import run_cli, run_script, tree_bytes
 
 from phri_data.cli.main import main
-from phri_data.evaluators.metrics import KEY_COLUMNS, METRIC_COLUMNS
+from phri_data.metrics import KEY_COLUMNS, METRIC_COLUMNS
 from phri_data.schema.records import FORMAT_VERSION
 
 SESSIONS = ["cup-none-rational-s2-0000", "cup-none-rational-s2-0001"]

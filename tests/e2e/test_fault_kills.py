@@ -40,9 +40,9 @@ from phri_data.datasets.integrity.checks import BACKUP_DIR, ROW_TABLES
 from phri_data.datasets.integrity.regenerate import FINAL_STATE_COLUMNS
 from phri_data.datasets.integrity.repair import repair_dataset
 from phri_data.datasets.integrity.verify import verify_dataset
-from phri_data.datasets.mcapfile.recovery import RECOVERY_METADATA
-from phri_data.datasets.mcapfile.scan import has_footer, scan_mcap
 from phri_data.faults import COMMAND_STAGES, FAULT_ENV, FAULT_LOG_ENV, STAGES, Stage
+from phri_data.store.mcapfile.recovery import RECOVERY_METADATA
+from phri_data.store.mcapfile.scan import has_footer, scan_mcap
 
 RECORD = ["record", "--task", "cup", "--learner", "none", "--sessions", "2", "--seed", "3"]
 RECORD += ["--duration", "2", "--quiet"]

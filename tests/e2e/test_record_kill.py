@@ -18,7 +18,7 @@ from mcap.stream_reader import StreamReader
 from phri_data.cli.main import main
 from phri_data.datasets.integrity.repair import repair_dataset
 from phri_data.datasets.integrity.verify import verify_dataset
-from phri_data.datasets.mcapfile.scan import McapScan, scan_mcap
+from phri_data.store.mcapfile.scan import McapScan, scan_mcap
 
 ARGS = [
     "record",

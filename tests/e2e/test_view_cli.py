@@ -13,8 +13,8 @@ import pytest
 from helpers import rerun_cli, rrd_columns, rrd_rows, run_cli, tree_bytes
 
 from phri_data.cli.main import main
-from phri_data.datasets.mcapfile.recovery import recover_mcap
-from phri_data.datasets.mcapfile.scan import scan_mcap
+from phri_data.store.mcapfile.recovery import recover_mcap
+from phri_data.store.mcapfile.scan import scan_mcap
 
 SESSION = "cup-map-rational-s0-0000"
 

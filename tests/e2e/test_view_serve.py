@@ -24,8 +24,8 @@ import pytest
 from helpers import rerun_cli, rrd_rows
 
 from phri_data.cli.main import main
-from phri_data.datasets.mcapfile.scan import scan_mcap
 from phri_data.errors import ViewerError
+from phri_data.store.mcapfile.scan import scan_mcap
 from phri_data.viz import serve as server
 from phri_data.viz.view import rerun_cli as rerun_exe
 

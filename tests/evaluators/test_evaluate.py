@@ -14,8 +14,8 @@ from test_reader import corrupt_steps
 from phri_data.datasets.reader import open_dataset
 from phri_data.errors import DatasetError, EvaluationError
 from phri_data.evaluators.evaluate import EvaluationResult, evaluate
-from phri_data.evaluators.metrics import KEY_COLUMNS, METRIC_COLUMNS
 from phri_data.evaluators.replay import REPLAY_METRICS
+from phri_data.metrics import KEY_COLUMNS, METRIC_COLUMNS
 
 LEARNERS = ["map", "none"]
 

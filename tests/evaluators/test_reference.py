@@ -7,8 +7,8 @@ from pathlib import Path
 import duckdb
 import pytest
 
-from phri_data.datasets.importers.run import import_study
 from phri_data.evaluators.reference import STUDY_MEANS, STUDY_RATIOS
+from phri_data.importers.run import import_study
 
 
 @pytest.fixture(scope="module")

@@ -15,8 +15,8 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from phri_data.datasets.importers.run import import_study
 from phri_data.evaluators.evaluate import evaluate
+from phri_data.importers.run import import_study
 
 FLOORS = {"cup": 17, "table": 19, "laptop": 14}
 

@@ -18,8 +18,8 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from phri_data.datasets.importers.run import import_study
 from phri_data.evaluators.evaluate import evaluate
+from phri_data.importers.run import import_study
 
 OVERALL_FLOOR = 0.87
 CELL_FLOOR = 0.75

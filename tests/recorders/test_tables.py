@@ -12,8 +12,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from phri_data.errors import DatasetError, SchemaError
-from phri_data.recorders import tables
 from phri_data.schema.records import CorrectionRecord, EventRecord, PlanRecord, StepBlock
+from phri_data.store import tables
 
 STEP_FIELDS = (
     "q_rad",
@@ -229,8 +229,8 @@ def test_reader_and_id_errors(tmp_path: Path) -> None:
 
 
 def test_sessions_table_with_string_lists_reads_back(tmp_path: Path) -> None:
-    from phri_data.recorders.tables import read_rows_table, write_rows_table
     from phri_data.schema.sessions import SESSIONS_SCHEMA
+    from phri_data.store.tables import read_rows_table, write_rows_table
 
     row = {"session_id": "s-1", "feature_names": ["efficiency", "cup"], "theta0": [1.0, 0.0]}
     write_rows_table(tmp_path / "sessions.parquet", [row], SESSIONS_SCHEMA)

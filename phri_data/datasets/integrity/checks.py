@@ -26,15 +26,15 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 
-from phri_data.datasets.manifest import (
+from phri_data.errors import DatasetError
+from phri_data.store.dataset_tables import CORRECTIONS_TABLE, PLANS_TABLE, SESSIONS_TABLE
+from phri_data.store.manifest import (
     MANIFEST_NAME,
     Manifest,
     dataset_path,
     read_manifest,
 )
-from phri_data.errors import DatasetError
-from phri_data.recorders.dataset_tables import CORRECTIONS_TABLE, PLANS_TABLE, SESSIONS_TABLE
-from phri_data.recorders.tables import check_session_id, read_parquet
+from phri_data.store.tables import check_session_id, read_parquet
 
 BACKUP_DIR: Final = ".repair-backup"
 """Where `phri dataset repair` keeps every file it replaced (never listed, never read)."""

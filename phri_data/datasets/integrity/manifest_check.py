@@ -15,18 +15,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Final
 
-from phri_data.datasets.manifest import (
+from phri_data.errors import DatasetError
+from phri_data.provenance import FIELD as PROVENANCE
+from phri_data.provenance import provenance_problem
+from phri_data.schema.records import FORMAT_VERSION
+from phri_data.store.manifest import (
     MANIFEST_NAME,
     FileEntry,
     Manifest,
     check_format_version,
     check_relative_path,
 )
-from phri_data.errors import DatasetError
-from phri_data.provenance import FIELD as PROVENANCE
-from phri_data.provenance import provenance_problem
-from phri_data.recorders.tables import check_session_id
-from phri_data.schema.records import FORMAT_VERSION
+from phri_data.store.tables import check_session_id
 
 _SHA256: Final = re.compile(r"^[0-9a-f]{64}$")
 _KNOWN: Final = frozenset(

@@ -26,8 +26,8 @@ from typing import Any, Final
 import numpy as np
 import pyarrow as pa
 
-from phri_data.datasets.mcapfile.decode import DecodedSession
 from phri_data.errors import DatasetError, PhriDataError
+from phri_data.store.mcapfile.decode import DecodedSession
 
 FINAL_STATE_COLUMNS: Final = ("task_cost", "efficiency_cost", "regret")
 """sessions.parquet columns that depend on the unrecorded final state (see module docstring)."""
@@ -44,7 +44,7 @@ class SessionRows:
 
 def steps_table_of(decoded: DecodedSession) -> pa.Table:
     """``tables/steps/<id>.parquet`` content of the session (one row per 1 kHz sample)."""
-    from phri_data.recorders.tables import steps_table
+    from phri_data.store.tables import steps_table
 
     try:
         return steps_table(decoded.session_id, [decoded.steps])
@@ -56,7 +56,6 @@ def session_rows(decoded: DecodedSession, old_row: Mapping[str, Any] | None = No
     """The sessions, corrections and plans rows of a complete decoded session."""
     from phri_data.learners.observations import interaction_samples
     from phri_data.recorders.config import session_config_from_dict
-    from phri_data.recorders.dataset_tables import correction_rows, plan_rows
     from phri_data.recorders.setup import build_session
     from phri_data.recorders.sink import NullSink
     from phri_data.recorders.summary import (
@@ -65,6 +64,7 @@ def session_rows(decoded: DecodedSession, old_row: Mapping[str, Any] | None = No
         session_summary,
     )
     from phri_data.robot.world import PHYSICS_DT_S
+    from phri_data.store.dataset_tables import correction_rows, plan_rows
 
     where = str(decoded.path)
     if not decoded.complete:

@@ -42,7 +42,6 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from phri_data.datasets.atomic import atomic_write_bytes, is_temporary, temporary_path
 from phri_data.datasets.integrity.checks import BACKUP_DIR, mcap_rel, session_of, steps_rel
 from phri_data.datasets.integrity.manifest_check import lenient_manifest
 from phri_data.datasets.integrity.regenerate import steps_table_of
@@ -50,7 +49,12 @@ from phri_data.datasets.integrity.repair_files import Backup, RepairState
 from phri_data.datasets.integrity.repair_tables import repair_tables
 from phri_data.datasets.integrity.verify import EXPECTED_TOPICS, Problem
 from phri_data.datasets.integrity.verify_tables import check_steps
-from phri_data.datasets.manifest import (
+from phri_data.errors import DatasetError
+from phri_data.faults import Faults, Stage
+from phri_data.provenance import current_provenance
+from phri_data.schema.records import FORMAT_VERSION
+from phri_data.store.atomic import atomic_write_bytes, is_temporary, temporary_path
+from phri_data.store.manifest import (
     CREATED_BY,
     MANIFEST_NAME,
     FileEntry,
@@ -58,13 +62,9 @@ from phri_data.datasets.manifest import (
     scan_files,
     sha256_file,
 )
-from phri_data.datasets.mcapfile.check import check_mcap
-from phri_data.datasets.mcapfile.recovery import lost_data, recover_mcap
-from phri_data.errors import DatasetError
-from phri_data.faults import Faults, Stage
-from phri_data.provenance import current_provenance
-from phri_data.recorders.tables import write_parquet
-from phri_data.schema.records import FORMAT_VERSION
+from phri_data.store.mcapfile.check import check_mcap
+from phri_data.store.mcapfile.recovery import lost_data, recover_mcap
+from phri_data.store.tables import write_parquet
 
 ProgressCallback = Callable[[int, int], None]
 

@@ -16,13 +16,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from phri_data.datasets.atomic import atomic_path, fsync_dir
 from phri_data.datasets.integrity.checks import BACKUP_DIR, mcap_rel
 from phri_data.datasets.integrity.verify import Problem
-from phri_data.datasets.manifest import Manifest
-from phri_data.datasets.mcapfile.decode import DecodedSession, decode_session
 from phri_data.errors import DatasetError
 from phri_data.faults import NO_FAULTS, Faults, Stage
+from phri_data.store.atomic import atomic_path, fsync_dir
+from phri_data.store.manifest import Manifest
+from phri_data.store.mcapfile.decode import DecodedSession, decode_session
 
 
 @dataclass

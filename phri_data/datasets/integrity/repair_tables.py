@@ -28,7 +28,6 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from phri_data.datasets.atomic import temporary_path
 from phri_data.datasets.integrity.checks import ROW_TABLES, mcap_rel, nonfinite_rows
 from phri_data.datasets.integrity.regenerate import (
     FINAL_STATE_COLUMNS,
@@ -37,15 +36,16 @@ from phri_data.datasets.integrity.regenerate import (
 )
 from phri_data.datasets.integrity.repair_files import RepairState
 from phri_data.datasets.integrity.verify import Problem
-from phri_data.datasets.manifest import sha256_file
 from phri_data.errors import DatasetError, PhriDataError
-from phri_data.recorders.tables import (
+from phri_data.schema.sessions import SESSIONS_SCHEMA
+from phri_data.store.atomic import temporary_path
+from phri_data.store.manifest import sha256_file
+from phri_data.store.tables import (
     CORRECTIONS_SCHEMA,
     PLANS_SCHEMA,
     read_rows_table,
     write_rows_table,
 )
-from phri_data.schema.sessions import SESSIONS_SCHEMA
 
 SCHEMAS: Final = {
     "sessions": SESSIONS_SCHEMA,

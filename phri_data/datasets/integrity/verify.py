@@ -33,7 +33,6 @@ from typing import Any, Final
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from phri_data.datasets.atomic import is_temporary
 from phri_data.datasets.integrity.checks import (
     BACKUP_DIR,
     ROW_TABLES,
@@ -48,7 +47,10 @@ from phri_data.datasets.integrity.verify_tables import (
     check_sessions,
     check_steps,
 )
-from phri_data.datasets.manifest import (
+from phri_data.errors import DatasetError
+from phri_data.schema.topics import TOPICS
+from phri_data.store.atomic import is_temporary
+from phri_data.store.manifest import (
     MANIFEST_NAME,
     FileEntry,
     Manifest,
@@ -56,11 +58,9 @@ from phri_data.datasets.manifest import (
     dataset_path,
     scan_files,
 )
-from phri_data.datasets.mcapfile.check import check_mcap
-from phri_data.datasets.mcapfile.records import Buffer
-from phri_data.datasets.mcapfile.recovery import lost_data
-from phri_data.errors import DatasetError
-from phri_data.schema.topics import TOPICS
+from phri_data.store.mcapfile.check import check_mcap
+from phri_data.store.mcapfile.records import Buffer
+from phri_data.store.mcapfile.recovery import lost_data
 
 EXPECTED_TOPICS: Final = {t.name: t.schema_name for t in TOPICS}
 ProgressCallback = Callable[[int, int], None]

@@ -24,7 +24,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from phri_data.datasets.integrity.checks import REQUIRED_SESSION_COLUMNS, nonfinite_problems
-from phri_data.recorders.tables import CORRECTIONS_SCHEMA, PLANS_SCHEMA, STEPS_SCHEMA
+from phri_data.store.tables import CORRECTIONS_SCHEMA, PLANS_SCHEMA, STEPS_SCHEMA
 
 
 def check_steps(table: pa.Table, session_id: str) -> list[str]:

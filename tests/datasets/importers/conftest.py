@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from phri_data.datasets.importers.run import ImportResult, import_study
+from phri_data.importers.run import ImportResult, import_study
 
 
 @pytest.fixture(scope="session")

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from phri_data.datasets.importers.csvlog import COMPLETE_NUMBER, read_row_major
-from phri_data.datasets.importers.iact_corl2017 import WEIGHT_ROWS
+from phri_data.importers.csvlog import COMPLETE_NUMBER, read_row_major
+from phri_data.importers.iact_corl2017 import WEIGHT_ROWS
 
 
 def test_short_weights_rows_stop_where_the_study_update_returned_none(

@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from phri_data.datasets.importers import iact_corl2017, iact_hri2018
-from phri_data.datasets.importers.base import theta_history
-from phri_data.datasets.importers.csvlog import (
+from phri_data.importers import iact_corl2017, iact_hri2018
+from phri_data.importers.base import theta_history
+from phri_data.importers.csvlog import (
     SessionKey,
     StudyLogError,
     check_increasing,

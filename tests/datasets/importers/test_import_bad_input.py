@@ -8,10 +8,10 @@ from pathlib import Path
 import pytest
 from study_files import copy_sessions
 
-from phri_data.datasets.importers import IMPORTERS, StudyLogError
-from phri_data.datasets.importers.run import import_study
 from phri_data.datasets.reader import open_dataset
 from phri_data.errors import ConfigError, RegistryError
+from phri_data.importers import IMPORTERS, StudyLogError
+from phri_data.importers.run import import_study
 
 STEMS = ["01A1", "01B1"]
 BAD_ID = "corl2017-p00-cup-B1"

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from study_files import CORL_NAME, HRI_NAME, combinations
 
-from phri_data.datasets.importers.run import ImportResult
-from phri_data.datasets.importers.summary import corl_table
-from phri_data.datasets.manifest import read_manifest, verify_files
 from phri_data.datasets.reader import open_dataset
+from phri_data.importers.run import ImportResult
+from phri_data.importers.summary import corl_table
+from phri_data.store.manifest import read_manifest, verify_files
 
 
 def _keys(result: ImportResult) -> set[tuple[int, int, str, int]]:

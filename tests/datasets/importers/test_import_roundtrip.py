@@ -13,11 +13,11 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from study_files import corl_force, corl_tracked, hri_force, hri_tracked
 
-from phri_data.datasets.importers.run import ImportResult
+from phri_data.importers.run import ImportResult
 from phri_data.learners.observations import logged_samples
-from phri_data.recorders.tables import read_steps_table
 from phri_data.robot.description import STUDY_JOINT_OFFSET_RAD
 from phri_data.robot.kinematics import ArmKinematics
+from phri_data.store.tables import read_steps_table
 
 # (fixture, session id, study folder fixture, file stem, participant or None for CoRL)
 CASES = [

@@ -18,7 +18,8 @@ import numpy as np
 from mcap.opcode import Opcode
 from mcap.records import Chunk, ChunkIndex
 
-from phri_data.datasets.mcapfile.records import (
+from phri_data.errors import DatasetError
+from phri_data.store.mcapfile.records import (
     HEAD,
     MESSAGE_FIELDS,
     Buffer,
@@ -27,7 +28,6 @@ from phri_data.datasets.mcapfile.records import (
     parse_as,
     span_at,
 )
-from phri_data.errors import DatasetError
 
 _INDEX_HEAD = struct.Struct("<HI")
 _HEAD_BYTES = np.array([0, *range(1, 9), 9, 10, *range(15, 23)])

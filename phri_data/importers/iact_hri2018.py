@@ -45,7 +45,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from phri_data.datasets.importers.base import (
+from phri_data.importers.base import (
     PARTICIPANT,
     Discovery,
     LoggedPlan,
@@ -56,7 +56,7 @@ from phri_data.datasets.importers.base import (
     study_session_id,
     theta_history,
 )
-from phri_data.datasets.importers.csvlog import (
+from phri_data.importers.csvlog import (
     Matrix,
     SessionKey,
     StudyLogError,

@@ -29,12 +29,12 @@ from pathlib import Path, PurePosixPath, PureWindowsPath
 from typing import Any, Final
 
 from phri_data import __version__
-from phri_data.datasets.atomic import atomic_write_bytes, is_temporary
 from phri_data.errors import DatasetError
 from phri_data.faults import NO_FAULTS, Faults, Stage
 from phri_data.provenance import FIELD as PROVENANCE
 from phri_data.provenance import provenance_problem
 from phri_data.schema.records import FORMAT_VERSION
+from phri_data.store.atomic import atomic_write_bytes, is_temporary
 
 MANIFEST_NAME: Final = "dataset.json"
 CREATED_BY: Final = f"phri-data {__version__}"

@@ -32,7 +32,7 @@ over the plan duration), /learner/theta from the logged weights, /events with co
 update: both studies replanned after each), goal_reached (EE within 5 cm of the task goal at
 the last tracked sample) and session_end.
 
-Summary row (``tables/sessions.parquet``): `phri_data.datasets.importers.session_row`.
+Summary row (``tables/sessions.parquet``): `phri_data.importers.session_row`.
 """
 
 from __future__ import annotations
@@ -48,20 +48,16 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 import phri_data
-from phri_data.datasets.atomic import fsync_dir, temporary_path
-from phri_data.datasets.importers.base import PARTICIPANT, StudyImporter, StudySession
-from phri_data.datasets.importers.csvlog import StudyLogError
-from phri_data.datasets.importers.session_row import SAMPLE_PERIOD_S, session_facts, summary_row
-from phri_data.datasets.manifest import sha256_file
-from phri_data.evaluators import metrics
+from phri_data import metrics
 from phri_data.evaluators.replay import memoized_full_plans
 from phri_data.faults import NO_FAULTS, Faults, Stage
+from phri_data.importers.base import PARTICIPANT, StudyImporter, StudySession
+from phri_data.importers.csvlog import StudyLogError
+from phri_data.importers.session_row import SAMPLE_PERIOD_S, session_facts, summary_row
 from phri_data.learners.base import LearnerContext
 from phri_data.learners.context import build_learner_context
-from phri_data.recorders.dataset_tables import correction_rows, plan_rows
 from phri_data.recorders.mcap_writer import SessionMcapWriter
 from phri_data.recorders.summary import GOAL_TOLERANCE_M
-from phri_data.recorders.tables import write_steps_table
 from phri_data.robot.description import JOINT_NAMES, study_to_urdf, urdf_text
 from phri_data.robot.kinematics import ArmKinematics
 from phri_data.schema.records import (
@@ -72,6 +68,10 @@ from phri_data.schema.records import (
     StepBlock,
     ThetaRecord,
 )
+from phri_data.store.atomic import fsync_dir, temporary_path
+from phri_data.store.dataset_tables import correction_rows, plan_rows
+from phri_data.store.manifest import sha256_file
+from phri_data.store.tables import write_steps_table
 from phri_data.tasks import TASKS, Task
 
 Array = NDArray[np.float64]

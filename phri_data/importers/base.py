@@ -4,8 +4,8 @@ An importer knows one study's folder layout and file formats, nothing else: `fin
 lists the sessions a folder holds (from file names alone), `read_session` parses one session's
 files into a `StudySession` — still in the study's joint convention and time base. Everything
 after that (the project twin's kinematics, the time axis, MCAP topics, Parquet rows, metrics)
-is shared (`phri_data.datasets.importers.session`), so another study's format is one module
-with one class, registered in `phri_data.datasets.importers.IMPORTERS`.
+is shared (`phri_data.importers.session`), so another study's format is one module
+with one class, registered in `phri_data.importers.IMPORTERS`.
 
 Roles: ``participant`` sessions are a person correcting the robot; ``reference`` sessions are
 demonstrations without interaction (the CoRL 2017 "optimal" trajectories), stored with learner
@@ -23,7 +23,7 @@ from typing import Any, Final, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from phri_data.datasets.importers.csvlog import SessionKey, StudyLogError, parse_session_name
+from phri_data.importers.csvlog import SessionKey, StudyLogError, parse_session_name
 
 Array = NDArray[np.float64]
 

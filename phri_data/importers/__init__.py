@@ -3,13 +3,13 @@
 ``IMPORTERS.get("iact-corl2017")()`` builds an importer; `import_study` turns a study folder into
 an ordinary phri-data dataset (docs/format.md). Registered here, explicitly:
 
-* ``iact-corl2017`` — Bajcsy et al., CoRL 2017 (`phri_data.datasets.importers.iact_corl2017`);
-* ``iact-hri2018`` — Bajcsy et al., HRI 2018 (`phri_data.datasets.importers.iact_hri2018`).
+* ``iact-corl2017`` — Bajcsy et al., CoRL 2017 (`phri_data.importers.iact_corl2017`);
+* ``iact-hri2018`` — Bajcsy et al., HRI 2018 (`phri_data.importers.iact_hri2018`).
 
 Another study's format is one module with one class implementing `StudyImporter`
-(`phri_data.datasets.importers.base`), registered below or through the entry-point group
-``phri_data.importers``; parsing helpers are in `phri_data.datasets.importers.csvlog`, and the
-conversion to records, tables and metrics (`phri_data.datasets.importers.session`) is shared.
+(`phri_data.importers.base`), registered below or through the entry-point group
+``phri_data.importers``; parsing helpers are in `phri_data.importers.csvlog`, and the
+conversion to records, tables and metrics (`phri_data.importers.session`) is shared.
 """
 
 from __future__ import annotations
@@ -17,16 +17,16 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Final
 
-from phri_data.datasets.importers.base import (
+from phri_data.importers.base import (
     OPTIMAL_LEARNER,
     PARTICIPANT,
     REFERENCE,
     StudyImporter,
     StudySession,
 )
-from phri_data.datasets.importers.csvlog import StudyLogError
-from phri_data.datasets.importers.iact_corl2017 import IactCorl2017
-from phri_data.datasets.importers.iact_hri2018 import IactHri2018
+from phri_data.importers.csvlog import StudyLogError
+from phri_data.importers.iact_corl2017 import IactCorl2017
+from phri_data.importers.iact_hri2018 import IactHri2018
 from phri_data.registry import Registry
 
 ImporterFactory = Callable[[], StudyImporter]

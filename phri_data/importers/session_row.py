@@ -1,6 +1,6 @@
 """The ``tables/sessions.parquet`` row and the metadata facts of an imported session.
 
-Summary row (docs/metrics.md columns, definitions of `phri_data.evaluators.metrics`):
+Summary row (docs/metrics.md columns, definitions of `phri_data.metrics`):
 effort_l2_Nm / effort_abs_Nm over the interaction samples; interaction_time_s = number of
 interaction samples × 0.1 s (the study's sample period); task_cost (sum of the task features)
 and efficiency_cost over *every* tracked sample, summed excluding the first — the study's own
@@ -28,14 +28,14 @@ from typing import TYPE_CHECKING, Any, Final
 
 import numpy as np
 
-from phri_data.datasets.importers.base import PARTICIPANT, StudyImporter, StudySession
-from phri_data.datasets.manifest import sha256_file
-from phri_data.evaluators import metrics
+from phri_data import metrics
 from phri_data.evaluators.replay import theta_scores
+from phri_data.importers.base import PARTICIPANT, StudyImporter, StudySession
 from phri_data.robot.description import study_to_urdf
+from phri_data.store.manifest import sha256_file
 
 if TYPE_CHECKING:
-    from phri_data.datasets.importers.session import TaskModel
+    from phri_data.importers.session import TaskModel
 
 SAMPLE_PERIOD_S: Final = 0.1
 """Period of one logged interaction sample (the studies' 10 Hz torque log)."""

@@ -14,7 +14,7 @@ Steps, in this order:
    interrupted import leaves a dataset that lists no session and can be overwritten;
 4. per session (on an executor, in chunks of one task; results kept in session-id order):
    build its records and metrics
-   (`phri_data.datasets.importers.session`), write ``sessions/<id>.mcap`` (temporary name,
+   (`phri_data.importers.session`), write ``sessions/<id>.mcap`` (temporary name,
    renamed when complete) and ``tables/steps/<id>.parquet`` (atomic);
 5. write ``tables/{sessions,corrections,plans}.parquet`` and ``dataset.json`` (atomic).
 
@@ -31,24 +31,24 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from phri_data.datasets.executors import make_executor
-from phri_data.datasets.importers import IMPORTERS, StudyImporter
-from phri_data.datasets.importers.base import StudySession
-from phri_data.datasets.importers.csvlog import StudyLogError
-from phri_data.datasets.importers.session import (
+from phri_data.errors import ConfigError
+from phri_data.executors import make_executor
+from phri_data.faults import Faults
+from phri_data.importers import IMPORTERS, StudyImporter
+from phri_data.importers.base import StudySession
+from phri_data.importers.csvlog import StudyLogError
+from phri_data.importers.session import (
     TaskModel,
     build_session,
     check_session,
     session_rows,
     write_session,
 )
-from phri_data.datasets.manifest import sha256_file, write_manifest
-from phri_data.errors import ConfigError
-from phri_data.faults import Faults
 from phri_data.provenance import current_provenance
-from phri_data.recorders.dataset_tables import write_dataset_tables
 from phri_data.recorders.record import prepare_output_dir
 from phri_data.robot.kinematics import ArmKinematics
+from phri_data.store.dataset_tables import write_dataset_tables
+from phri_data.store.manifest import sha256_file, write_manifest
 
 ProgressCallback = Callable[[int, int], None]
 
@@ -83,7 +83,7 @@ def import_study(
     """Import the study folder `folder` into the dataset `out_dir` (see the module docstring).
 
     progress(done, total) is called with the number of sessions written. Step 4 runs on
-    `executor` (`phri_data.datasets.executors`) in up to `jobs` chunks per task; the dataset
+    `executor` (`phri_data.executors`) in up to `jobs` chunks per task; the dataset
     is byte-identical for any `jobs` and executor. ``faults``: crash-test stages
     (`phri_data.faults`; default: from ``PHRI_FAULT``).
     """

@@ -27,7 +27,6 @@ from typing import Any
 import numpy as np
 from mcap.records import Attachment, Channel, Message, Metadata
 
-from phri_data.datasets.mcapfile.recovery import scan_mcap
 from phri_data.errors import DatasetError
 from phri_data.schema import cdr
 from phri_data.schema.records import (
@@ -38,6 +37,7 @@ from phri_data.schema.records import (
     ThetaRecord,
 )
 from phri_data.schema.topics import PLAN_TOPICS
+from phri_data.store.mcapfile.recovery import scan_mcap
 
 NS_PER_S = 1_000_000_000
 

@@ -7,14 +7,14 @@ from pathlib import Path
 from typing import Any
 
 from phri_data.faults import NO_FAULTS, Faults
-from phri_data.recorders.tables import (
+from phri_data.schema.records import CorrectionRecord, PlanRecord
+from phri_data.schema.sessions import SESSIONS_SCHEMA
+from phri_data.store.tables import (
     CORRECTIONS_SCHEMA,
     PLANS_SCHEMA,
     rows_from_records,
     write_rows_table,
 )
-from phri_data.schema.records import CorrectionRecord, PlanRecord
-from phri_data.schema.sessions import SESSIONS_SCHEMA
 
 SESSIONS_TABLE = "tables/sessions.parquet"
 CORRECTIONS_TABLE = "tables/corrections.parquet"

@@ -46,8 +46,9 @@ from mcap.records import (
 from mcap.writer import CompressionType, Writer
 
 from phri_data import __version__
-from phri_data.datasets.atomic import atomic_path
-from phri_data.datasets.mcapfile.records import (
+from phri_data.errors import DatasetError
+from phri_data.store.atomic import atomic_path
+from phri_data.store.mcapfile.records import (
     MAGIC,
     Buffer,
     Inner,
@@ -65,7 +66,6 @@ from phri_data.datasets.mcapfile.records import (
     read_chunk,
     span_at,
 )
-from phri_data.errors import DatasetError
 
 RECOVERY_METADATA = "mcap_recovery"
 """Name of the Metadata record that `recover_mcap` adds to the files it writes."""

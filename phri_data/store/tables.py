@@ -29,7 +29,6 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from phri_data.datasets.atomic import atomic_path
 from phri_data.errors import DatasetError, SchemaError
 from phri_data.faults import NO_FAULTS, Faults
 from phri_data.schema.records import (
@@ -40,6 +39,7 @@ from phri_data.schema.records import (
     check_arrays,
 )
 from phri_data.schema.topics import arrow_schema
+from phri_data.store.atomic import atomic_path
 
 SESSION_ID: Final = ("session_id", pa.string())
 STEPS_SCHEMA: Final = arrow_schema(StepBlock, [SESSION_ID])

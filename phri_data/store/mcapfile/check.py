@@ -33,8 +33,9 @@ from mcap.reader import SeekingReader
 from mcap.records import Attachment, Footer, Header, Metadata
 from mcap.summary import Summary
 
-from phri_data.datasets.mcapfile.chunk_check import check_chunk
-from phri_data.datasets.mcapfile.records import (
+from phri_data.errors import DatasetError
+from phri_data.store.mcapfile.chunk_check import check_chunk
+from phri_data.store.mcapfile.records import (
     FOOTER_BYTES,
     MAGIC,
     Buffer,
@@ -43,7 +44,6 @@ from phri_data.datasets.mcapfile.records import (
     parse_as,
     span_at,
 )
-from phri_data.errors import DatasetError
 
 _REPAIR_HINT = "`phri dataset repair` rebuilds it from its readable chunks"
 

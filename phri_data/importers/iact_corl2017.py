@@ -20,7 +20,7 @@ Mapping onto phri-data:
 Quirks of the files, all handled here:
 
 * **row-major CSV**: every line is ``name,v1,v2,...`` — a variable per line, a sample per
-  column (`phri_data.datasets.importers.csvlog.read_row_major`); row names are checked.
+  column (`phri_data.importers.csvlog.read_row_major`); row names are checked.
 * ``tracked/`` and ``task?.csv`` start with a header line ``total_trajT: <s>`` (the study's
   execution time, kept in the facts as ``total_traj_s``) before rows ``time``, ``j1``..``j7``.
 * ``force/`` holds rows ``time``, ``tau_j1``..``tau_j7``: only the samples in which the study
@@ -60,7 +60,7 @@ from typing import Final
 
 import numpy as np
 
-from phri_data.datasets.importers.base import (
+from phri_data.importers.base import (
     OPTIMAL_LEARNER,
     PARTICIPANT,
     REFERENCE,
@@ -73,7 +73,7 @@ from phri_data.datasets.importers.base import (
     study_session_id,
     theta_history,
 )
-from phri_data.datasets.importers.csvlog import (
+from phri_data.importers.csvlog import (
     SessionKey,
     StudyLogError,
     check_increasing,
