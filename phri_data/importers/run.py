@@ -38,12 +38,12 @@ from phri_data.importers import IMPORTERS, StudyImporter
 from phri_data.importers.base import StudySession
 from phri_data.importers.csvlog import StudyLogError
 from phri_data.importers.session import (
-    TaskModel,
     build_session,
     check_session,
     session_rows,
     write_session,
 )
+from phri_data.importers.task_model import TaskModel
 from phri_data.provenance import current_provenance
 from phri_data.recorders.record import prepare_output_dir
 from phri_data.robot.kinematics import ArmKinematics

@@ -49,13 +49,11 @@ from scipy.spatial.transform import Rotation
 
 import phri_data
 from phri_data import metrics
-from phri_data.evaluators.replay import memoized_full_plans
 from phri_data.faults import NO_FAULTS, Faults, Stage
 from phri_data.importers.base import PARTICIPANT, StudyImporter, StudySession
 from phri_data.importers.csvlog import StudyLogError
 from phri_data.importers.session_row import SAMPLE_PERIOD_S, session_facts, summary_row
-from phri_data.learners.base import LearnerContext
-from phri_data.learners.context import build_learner_context
+from phri_data.importers.task_model import TaskModel
 from phri_data.recorders.mcap_writer import SessionMcapWriter
 from phri_data.recorders.summary import GOAL_TOLERANCE_M
 from phri_data.robot.description import JOINT_NAMES, study_to_urdf, urdf_text
@@ -72,7 +70,7 @@ from phri_data.store.atomic import fsync_dir, temporary_path
 from phri_data.store.dataset_tables import correction_rows, plan_rows
 from phri_data.store.manifest import sha256_file
 from phri_data.store.tables import write_steps_table
-from phri_data.tasks import TASKS, Task
+from phri_data.tasks import Task
 
 Array = NDArray[np.float64]
 MS_NS: Final = 1_000_000
@@ -85,25 +83,6 @@ CORRECTION_GAP_S: Final = 0.15
 def to_ns(t_s: Array) -> NDArray[np.int64]:
     """Seconds -> whole milliseconds in ns (the import's time axis, module docstring)."""
     return np.round(np.asarray(t_s, dtype=np.float64) * 1000.0).astype(np.int64) * MS_NS
-
-
-@dataclass
-class TaskModel:
-    """Per-task pieces shared by every session of an import: the task, the twin's kinematics,
-    a learner context whose full plans are memoized per θ, and Φ(ξ*) of the θ*-optimal plan."""
-
-    task: Task
-    kinematics: ArmKinematics
-    context: LearnerContext
-    phi_optimal: Array
-
-    @classmethod
-    def build(cls, task_name: str, kinematics: ArmKinematics) -> TaskModel:
-        task = TASKS.get(task_name)
-        context = memoized_full_plans(build_learner_context(task, kinematics))
-        star = np.asarray(task.theta_star, dtype=np.float64)
-        optimal = context.plan(star, None, 0.0)
-        return cls(task, kinematics, context, context.features(optimal.waypoints_rad))
 
 
 @dataclass(frozen=True)

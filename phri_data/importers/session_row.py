@@ -35,7 +35,7 @@ from phri_data.robot.description import study_to_urdf
 from phri_data.store.manifest import sha256_file
 
 if TYPE_CHECKING:
-    from phri_data.importers.session import TaskModel
+    from phri_data.importers.task_model import TaskModel
 
 SAMPLE_PERIOD_S: Final = 0.1
 """Period of one logged interaction sample (the studies' 10 Hz torque log)."""
