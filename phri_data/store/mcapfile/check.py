@@ -40,6 +40,7 @@ from phri_data.store.mcapfile.records import (
     MAGIC,
     Buffer,
     BufferStream,
+    Span,
     guard,
     parse_as,
     span_at,
@@ -234,9 +235,20 @@ def _check_metadata_and_attachments(
         except DatasetError as err:
             out.problems.append(f"attachment {ai.name!r}: {err}")
             continue
-        (crc,) = struct.unpack_from("<I", buf, span.end - 4)
-        if crc and zlib.crc32(buf[span.body : span.end - 4]) != crc:
+        if not attachment_crc_ok(buf, span, attachment):
             out.problems.append(f"attachment {ai.name!r}: CRC mismatch")
             continue
         names.append(attachment.name)
     out.attachments = tuple(names)
+
+
+def attachment_crc_ok(buf: Buffer, span: Span, attachment: Attachment) -> bool:
+    """Whether the Attachment record at ``span`` matches its CRC (0: not computed). The CRC
+    field follows the data and covers every field before it; a record may carry extra bytes
+    after it (MCAP's forward-compatible padding), so its place comes from the field lengths."""
+    fields = 8 + 8 + 4 + len(attachment.name.encode()) + 4 + len(attachment.media_type.encode())
+    crc_at = span.body + fields + 8 + len(attachment.data)
+    if crc_at + 4 > span.end:
+        return False
+    (crc,) = struct.unpack_from("<I", buf, crc_at)
+    return not crc or zlib.crc32(buf[span.body : crc_at]) == crc

@@ -220,7 +220,8 @@ def _message_index(buf: Buffer, where: str, offset: int, channel: int) -> tuple[
     if span is None or span.opcode != Opcode.MESSAGE_INDEX or span.length < _INDEX_HEAD.size:
         raise DatasetError(f"{where}: no message index record at byte {offset}")
     ch, size = _INDEX_HEAD.unpack_from(buf, span.body)
-    if ch != channel or size % 16 or _INDEX_HEAD.size + size != span.length:
+    # a record may carry extra bytes after its fields (MCAP's forward-compatible padding)
+    if ch != channel or size % 16 or _INDEX_HEAD.size + size > span.length:
         raise DatasetError(f"{where}: message index at byte {offset} is malformed")
     start = span.body + _INDEX_HEAD.size
     entries = np.frombuffer(buf, dtype="<u8", count=size // 8, offset=start).reshape(-1, 2)
