@@ -70,7 +70,9 @@ def _layer(module: str) -> int:
         return 0
     top = parts[1]
     if top not in RANK:
-        raise AssertionError(f"{module}: package {top!r} is in no layer of tests/test_import_layers.py")
+        raise AssertionError(
+            f"{module}: package {top!r} is in no layer of tests/test_import_layers.py"
+        )
     return RANK[top]
 
 

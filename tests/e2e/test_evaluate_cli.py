@@ -23,6 +23,8 @@ SESSIONS = ["cup-none-rational-s2-0000", "cup-none-rational-s2-0001"]
 def dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("cli") / "ds"
     args = ["record", "--task", "cup", "--learner", "none", "--sessions", "2", "--seed", "2"]
+    # the stiff impedance arm, whose 3 s sessions with this seed have corrections to evaluate
+    args += ["--arm", "impedance"]
     assert main([*args, "--duration", "3", "--jobs", "2", "--quiet", "--out", str(out)]) == 0
     return out
 

@@ -11,10 +11,29 @@ import pytest
 from phri_data.recorders.config import RecordConfig
 from phri_data.recorders.record import record_dataset
 
+# The evaluation mechanics run on the stiff `impedance` arm, whose short sessions these seeds
+# were chosen for (the study arm's are covered by tests/e2e/test_record_arm.py and the
+# scientific check).
 SMALL_CONFIGS = (
     # 6 s of table with map and seed 4: the online learner moved θ̂ (tests/learners)
-    RecordConfig(task="table", learner="map", human="rational", sessions=1, seed=4, duration_s=6.0),
-    RecordConfig(task="cup", learner="none", human="rational", sessions=2, seed=1, duration_s=3.0),
+    RecordConfig(
+        task="table",
+        learner="map",
+        human="rational",
+        sessions=1,
+        seed=4,
+        duration_s=6.0,
+        arm="impedance",
+    ),
+    RecordConfig(
+        task="cup",
+        learner="none",
+        human="rational",
+        sessions=2,
+        seed=1,
+        duration_s=3.0,
+        arm="impedance",
+    ),
     RecordConfig(
         task="transport", learner="none", human="rational", sessions=1, seed=0, duration_s=2.0
     ),
