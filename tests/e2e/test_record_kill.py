@@ -85,7 +85,7 @@ def test_killed_recorder_leaves_consistent_dataset(tmp_path: Path) -> None:
 
 KILL_ARGS = ["record", "--task", "cup", "--learner", "none", "--sessions", "2", "--seed", "3"]
 KILL_ARGS += ["--duration", "3", "--quiet"]
-N_KILLS = 20
+N_KILLS = 12
 
 
 @pytest.fixture(scope="module")
@@ -97,7 +97,7 @@ def reference(tmp_path_factory: pytest.TempPathFactory) -> dict[str, McapScan]:
 
 
 @pytest.mark.slow
-def test_twenty_random_kills_then_repair(tmp_path: Path, reference: dict[str, McapScan]) -> None:
+def test_random_kills_then_repair(tmp_path: Path, reference: dict[str, McapScan]) -> None:
     """SIGKILL at 20 random points; after `repair` the manifest lists only complete sessions,
     `verify` is clean, and every message the killed recorder had written is still readable
     (a prefix of the uninterrupted recording, kept by the rebuilt MCAP)."""

@@ -47,11 +47,13 @@ def test_corl2017_replay_reaches_the_study_robots_final_weights(corl_b_replay: P
 
 
 def test_dense_profile_does_not_reproduce_the_study_cup_weights(
-    corl_b_replay: Path, tmp_path: Path
+    shared_datasets: Path, tmp_path: Path
 ) -> None:
     """The failure the study profile fixes: the package's dense planner drives the cup weight
     to ~0 on the same torques (issue 11), so the comparison can tell the profiles apart."""
-    ds = corl_b_replay.parent / "ds"
+    ds = tmp_path / "cup"
+    only = ["corl2017-p*-cup-B*"]
+    import_study("iact-corl2017", shared_datasets / "iact_corl2017", ds, only=only)
     evaluate(ds, ["map"], "replay", tmp_path / "eval", profile="dense", n_resamples=99)
     rows = pq.read_table(tmp_path / "eval" / "study_sessions.parquet").to_pylist()
     cup = [r for r in rows if r["task"] == "cup"]
