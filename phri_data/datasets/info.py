@@ -1,7 +1,7 @@
 """`phri dataset info`: what a dataset holds, from ``dataset.json`` and ``sessions.parquet`` only.
 
 No MCAP and no 1 kHz table is opened, so the cost does not grow with the recorded data (one
-``stat`` per listed file, done by `open_checked`, plus reading the sessions table): on the
+``stat`` per listed file, done by `open_intact`, plus reading the sessions table): on the
 10,000-session synthetic dataset of ``benchmarks/query.py`` the same checks take ~70 ms.
 """
 
@@ -16,7 +16,7 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.compute as pc
 
-from phri_data.datasets.integrity.checks import open_checked
+from phri_data.datasets.reader import open_intact
 from phri_data.datasets.sql import aligned_lines
 from phri_data.provenance import describe
 
@@ -47,9 +47,9 @@ class DatasetInfo:
 
 
 def dataset_info(root: str | os.PathLike[str]) -> DatasetInfo:
-    """Read the summary of the dataset at ``root`` (DatasetError if it fails `open_checked`)."""
-    ds = open_checked(root)
-    table = ds.sessions
+    """Read the summary of the dataset at ``root`` (DatasetError if it fails `open_intact`)."""
+    ds = open_intact(root)
+    table = ds.table
     files = ds.manifest.files
     mcap = sum(e.bytes for rel, e in files.items() if rel.endswith(".mcap"))
     tables = sum(e.bytes for rel, e in files.items() if rel.endswith(".parquet"))
@@ -63,7 +63,7 @@ def dataset_info(root: str | os.PathLike[str]) -> DatasetInfo:
         groups[key] += 1
         seconds[key] = seconds.get(key, 0.0) + d
     return DatasetInfo(
-        path=ds.root,
+        path=ds.path,
         name=ds.manifest.name,
         format_version=ds.manifest.format_version,
         created_by=ds.manifest.created_by,

@@ -37,8 +37,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
 
-from phri_data.datasets.integrity.checks import CheckedDataset, mcap_rel, open_checked, steps_rel
-from phri_data.datasets.reader import parse_session_config
+from phri_data.datasets.integrity.checks import mcap_rel, steps_rel
+from phri_data.datasets.reader import Dataset, open_intact, parse_session_config
 from phri_data.datasets.subset import Part, ProgressCallback, check_output_dir, write_subset
 from phri_data.errors import ConfigError, DatasetError
 from phri_data.faults import Faults, Stage
@@ -76,7 +76,7 @@ def merge_datasets(
     if len({p.resolve() for p in paths}) != len(paths):
         raise ConfigError("merge: the same dataset is given twice")
     check_output_dir(target, paths)
-    checked = [open_checked(p) for p in paths]
+    checked = [open_intact(p) for p in paths]
     parts, notes, owner = [], [], {}
     clashes: list[str] = []
     rows = [_rows(ds) for ds in checked]
@@ -87,7 +87,7 @@ def merge_datasets(
                 owner[sid] = i
                 keep.append(sid)
             elif _identical(checked[owner[sid]], ds, sid, rows[owner[sid]], rows[i]):
-                notes.append(f"session {sid} is identical in {paths[owner[sid]]} and {ds.root}")
+                notes.append(f"session {sid} is identical in {paths[owner[sid]]} and {ds.path}")
             else:
                 clashes.append(sid)
         parts.append(Part(ds, tuple(keep)))
@@ -129,9 +129,9 @@ def split_dataset(
         raise ConfigError(f"--by {by!r}: must be one of {', '.join(SPLIT_KEYS)}")
     source, target = Path(root), Path(out)
     check_output_dir(target, [source])
-    ds = open_checked(source)
+    ds = open_intact(source)
     groups: dict[str, list[str]] = {}
-    for row in ds.sessions.to_pylist():
+    for row in ds.table.to_pylist():
         groups.setdefault(split_key(row, by), []).append(str(row["session_id"]))
     order = {sid: i for i, sid in enumerate(ds.manifest.sessions)}
     folders: dict[str, str] = {}
@@ -199,12 +199,12 @@ def split_key(row: dict[str, Any], by: str) -> str:
     return "unknown" if value is None or value == "" else str(value)
 
 
-def _rows(ds: CheckedDataset) -> dict[str, dict[str, Any]]:
-    return {str(r["session_id"]): r for r in ds.sessions.to_pylist()}
+def _rows(ds: Dataset) -> dict[str, dict[str, Any]]:
+    return {str(r["session_id"]): r for r in ds.table.to_pylist()}
 
 
 def _identical(
-    a: CheckedDataset, b: CheckedDataset, sid: str, rows_a: dict[str, Any], rows_b: dict[str, Any]
+    a: Dataset, b: Dataset, sid: str, rows_a: dict[str, Any], rows_b: dict[str, Any]
 ) -> bool:
     for rel in (mcap_rel(sid), steps_rel(sid)):
         ea, eb = a.manifest.files.get(rel), b.manifest.files.get(rel)

@@ -1,17 +1,25 @@
-"""Open a dataset directory for reading (docs/format.md): manifest, session rows, steps, configs.
+"""Open a dataset directory for reading (docs/format.md): the one way every command opens one.
 
-``open_dataset(path)`` validates what every reader needs and fails with a `DatasetError` naming
-the file, field and bad value:
+``open_dataset(path)`` runs the checks every command needs, at a cost independent of the data
+volume (no MCAP is opened, no 1 kHz table is read), and fails with a `DatasetError` naming the
+file, field and bad value:
 
 * ``dataset.json`` exists (else "not a phri-data dataset") and passes `read_manifest` (a newer
-  major ``format_version`` is refused, naming both versions);
-* ``tables/sessions.parquet`` exists, is readable and has the columns `REQUIRED_COLUMNS`.
+  major ``format_version`` is refused, naming both versions; paths stay inside; unique ids);
+* every listed file exists with the listed size (one ``stat`` per file);
+* ``tables/sessions.parquet`` is listed, readable, has the columns
+  `REQUIRED_SESSION_COLUMNS`, unique
+  session ids, no row of a session the manifest does not list, and only finite numbers.
 
-Per-session problems are not raised by `open_dataset`, so that a caller can skip a bad session:
-`Dataset.check_session` raises for a session that is listed in ``dataset.json`` but has no row,
-whose ``tables/steps/<id>.parquet`` is missing or unreadable, or whose 1 kHz samples hold NaN/inf
-(the message names the file, the column and the first bad row). `Dataset.config` parses the
-stored `SessionConfig` (``config_json``), needed to re-simulate a session.
+A problem of one session's own files (its MCAP or steps table missing or of the wrong size, or
+no row for it) is not raised by `open_dataset`, so that a caller can skip a bad session:
+`Dataset.check_session` (can the session be evaluated?) raises those of its row and steps table,
+and also reads its 1 kHz samples for NaN/inf (the message names the file, the column and the
+first bad row). Commands that need every session
+intact (info, sql, merge, split) call `Dataset.require_intact`. What only `phri dataset verify`
+pays for (every sha256, every MCAP's structure) is in `phri_data.datasets.integrity`.
+`Dataset.config` parses the stored `SessionConfig` (``config_json``), needed to re-simulate a
+session.
 
 Reading never modifies the dataset: files are opened read-only, nothing is written.
 """
@@ -32,20 +40,18 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from phri_data.datasets.integrity.checks import check_sessions_table, session_of
 from phri_data.errors import ConfigError, DatasetError, PhriDataError
 from phri_data.recorders.config import SessionConfig, session_config_from_dict
 from phri_data.schema.records import StepBlock
 from phri_data.store.dataset_tables import SESSIONS_TABLE
-from phri_data.store.manifest import MANIFEST_NAME, Manifest, read_manifest
+from phri_data.store.manifest import MANIFEST_NAME, Manifest, dataset_path, read_manifest
 from phri_data.store.tables import (
     STEPS_SCHEMA,
     read_parquet,
     read_steps_table,
     steps_table_path,
 )
-
-REQUIRED_COLUMNS: Final = ("session_id", "task")
-"""Columns of sessions.parquet every evaluation needs (others are optional, e.g. on imports)."""
 
 FINITE_COLUMNS: Final = tuple(f.name for f in STEPS_SCHEMA if f.name not in ("session_id",))
 """Steps columns that must hold only finite numbers (forces, torques, states, times)."""
@@ -68,16 +74,33 @@ class SessionEntry:
 
 @dataclass(frozen=True)
 class Dataset:
-    """An opened dataset: root path, manifest, and its sessions in manifest order."""
+    """An opened dataset: root path, manifest, its sessions in manifest order, the sessions
+    table, and the problem of each session file that is missing or of the wrong size (path
+    relative to the root -> message)."""
 
     path: Path
     manifest: Manifest
     sessions: tuple[SessionEntry, ...]
+    table: pa.Table
+    file_problems: Mapping[str, str]
 
     @property
     def sessions_table(self) -> Path:
         """``<path>/tables/sessions.parquet``."""
         return self.path / SESSIONS_TABLE
+
+    def file(self, rel: str) -> Path:
+        """Absolute path of a listed file (checked to stay inside the dataset)."""
+        return dataset_path(self.path, rel)
+
+    def require_intact(self) -> None:
+        """Raise DatasetError (with a hint to run `phri dataset verify`) on the first session
+        that has no row or a listed file missing or of the wrong size."""
+        absent = [e.session_id for e in self.sessions if e.row is None]
+        if absent:
+            raise DatasetError(f"{self.sessions_table}: no row for listed sessions {absent[:5]}")
+        for problem in self.file_problems.values():
+            raise DatasetError(problem)
 
     def __iter__(self) -> Iterator[SessionEntry]:
         return iter(self.sessions)
@@ -110,6 +133,9 @@ class Dataset:
                 f"{self.sessions_table}: session {session_id!r}: field 'task' is empty"
             )
         check_steps_finite(entry.steps_path, session_id)
+        problem = self.file_problems.get(entry.steps_path.relative_to(self.path).as_posix())
+        if problem is not None:
+            raise DatasetError(problem)
 
     def steps(self, session_id: str) -> StepBlock:
         """All 1 kHz samples of a session (n rows, see `StepBlock` for shapes and units)."""
@@ -130,7 +156,7 @@ class Dataset:
             else e
             for e in self.sessions
         )
-        return Dataset(path=self.path, manifest=self.manifest, sessions=entries)
+        return dataclasses.replace(self, sessions=entries)
 
     def config(self, session_id: str) -> SessionConfig:
         """The session's resolved `SessionConfig` from its ``config_json`` column."""
@@ -140,24 +166,20 @@ class Dataset:
 
 
 def open_dataset(path: str | os.PathLike[str]) -> Dataset:
-    """Open and validate the dataset at `path` (see the module docstring)."""
+    """Open and check the dataset at `path` (see the module docstring)."""
     root = Path(path)
+    if not root.is_dir():
+        raise DatasetError(f"{root}: not a directory")
     if not (root / MANIFEST_NAME).is_file():
         raise DatasetError(f"{root}: not a phri-data dataset (no {MANIFEST_NAME})")
     manifest = read_manifest(root)
+    problems = _file_problems(root, manifest)
     table_path = root / SESSIONS_TABLE
+    if SESSIONS_TABLE not in manifest.files:
+        raise DatasetError(f"{root / MANIFEST_NAME}: does not list {SESSIONS_TABLE}")
     table = read_parquet(table_path)
-    missing = [c for c in REQUIRED_COLUMNS if c not in table.column_names]
-    if missing:
-        raise DatasetError(f"{table_path}: missing columns {missing}")
-    rows: dict[str, dict[str, Any]] = {}
-    for i, row in enumerate(table.to_pylist()):
-        sid = row.get("session_id")
-        if not isinstance(sid, str) or not sid:
-            raise DatasetError(f"{table_path}: row {i}: field 'session_id' = {sid!r} is invalid")
-        if sid in rows:
-            raise DatasetError(f"{table_path}: duplicate session_id {sid!r}")
-        rows[sid] = row
+    check_sessions_table(table, manifest, table_path)
+    rows = {str(row["session_id"]): row for row in table.to_pylist()}
     entries = []
     for sid in manifest.sessions:
         try:
@@ -165,7 +187,35 @@ def open_dataset(path: str | os.PathLike[str]) -> Dataset:
         except DatasetError as err:
             raise DatasetError(f"{root / MANIFEST_NAME}: {err}") from err
         entries.append(SessionEntry(session_id=sid, row=rows.get(sid), steps_path=steps))
-    return Dataset(path=root, manifest=manifest, sessions=tuple(entries))
+    return Dataset(
+        path=root, manifest=manifest, sessions=tuple(entries), table=table, file_problems=problems
+    )
+
+
+def open_intact(path: str | os.PathLike[str]) -> Dataset:
+    """`open_dataset`, then `Dataset.require_intact`: what info, sql, merge and split need."""
+    dataset = open_dataset(path)
+    dataset.require_intact()
+    return dataset
+
+
+def _file_problems(root: Path, manifest: Manifest) -> dict[str, str]:
+    """Stat every listed file: raise for a dataset-wide file that is missing or of the wrong
+    size, return the problems of the sessions' own files (relative path -> message)."""
+    hint = f"(run `phri dataset verify {root}`)"
+    out: dict[str, str] = {}
+    for rel, entry in sorted(manifest.files.items()):
+        path = dataset_path(root, rel)
+        if not path.is_file():
+            problem = f"{path}: listed in {MANIFEST_NAME} but missing {hint}"
+        elif (size := path.stat().st_size) != entry.bytes:
+            problem = f"{path}: {size} bytes, {MANIFEST_NAME} says {entry.bytes} {hint}"
+        else:
+            continue
+        if session_of(rel) is None:
+            raise DatasetError(problem)
+        out[rel] = problem
+    return out
 
 
 def check_steps_finite(path: Path, session_id: str) -> None:

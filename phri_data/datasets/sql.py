@@ -25,7 +25,8 @@ from typing import Any
 import duckdb
 import pyarrow as pa
 
-from phri_data.datasets.integrity.checks import ROW_TABLES, STEPS_DIR, open_checked
+from phri_data.datasets.integrity.checks import ROW_TABLES, STEPS_DIR
+from phri_data.datasets.reader import open_intact
 from phri_data.errors import DatasetError
 
 EFFORT_PER_LEARNER_AND_TASK = (
@@ -38,9 +39,9 @@ EFFORT_PER_LEARNER_AND_TASK = (
 @contextmanager
 def connect(root: str | os.PathLike[str]) -> Iterator[duckdb.DuckDBPyConnection]:
     """An in-memory DuckDB connection with the dataset's views (module docstring), after the
-    dataset passed `open_checked`."""
-    ds = open_checked(root)
-    base = ds.root.resolve()
+    dataset passed `open_intact`."""
+    ds = open_intact(root)
+    base = ds.path.resolve()
     con = duckdb.connect(":memory:")
     try:
         for view, rel in ROW_TABLES.items():

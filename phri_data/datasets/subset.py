@@ -23,12 +23,8 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from phri_data.datasets.integrity.checks import (
-    ROW_TABLES,
-    CheckedDataset,
-    mcap_rel,
-    steps_rel,
-)
+from phri_data.datasets.integrity.checks import ROW_TABLES, mcap_rel, steps_rel
+from phri_data.datasets.reader import Dataset
 from phri_data.errors import ConfigError, DatasetError
 from phri_data.faults import NO_FAULTS, Faults, Stage
 from phri_data.store.atomic import fsync_dir, temporary_path
@@ -42,7 +38,7 @@ ProgressCallback = Callable[[int, int], None]
 class Part:
     """Sessions (in order) taken from one checked dataset."""
 
-    dataset: CheckedDataset
+    dataset: Dataset
     sessions: tuple[str, ...]
 
 
@@ -84,7 +80,7 @@ def write_subset(
                 for rel in (mcap_rel(sid), steps_rel(sid)):
                     entry = part.dataset.manifest.files.get(rel)
                     if entry is not None:
-                        files[rel] = copy_verified(part.dataset.path(rel), tmp / rel, entry)
+                        files[rel] = copy_verified(part.dataset.file(rel), tmp / rel, entry)
                         faults.reach(Stage.FILE_COPIED, tmp / rel)
                     done += 1
                     if progress:
@@ -145,12 +141,12 @@ def copy_verified(src: Path, dst: Path, entry: FileEntry) -> str:
     return digest
 
 
-def verified_table(ds: CheckedDataset, rel: str) -> pa.Table | None:
+def verified_table(ds: Dataset, rel: str) -> pa.Table | None:
     """A listed table read once and checked against its manifest sha256 (None: not listed)."""
     entry = ds.manifest.files.get(rel)
     if entry is None:
         return None
-    path = ds.path(rel)
+    path = ds.file(rel)
     try:
         data = path.read_bytes()
     except OSError as err:
@@ -172,7 +168,7 @@ def _filtered_table(parts: Sequence[Part], rel: str) -> pa.Table | None:
         if table is None:
             continue
         if "session_id" not in table.column_names:
-            raise DatasetError(f"{part.dataset.path(rel)}: no session_id column")
+            raise DatasetError(f"{part.dataset.file(rel)}: no session_id column")
         keep = pc.is_in(table.column("session_id"), value_set=pa.array(part.sessions, pa.string()))
         pieces.append(table.filter(keep).replace_schema_metadata(None))
     if not pieces:

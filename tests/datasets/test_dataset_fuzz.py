@@ -21,9 +21,9 @@ from corpus_source import small_source
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from phri_data.datasets.integrity.checks import open_checked
 from phri_data.datasets.integrity.manifest_check import lenient_manifest
 from phri_data.datasets.integrity.verify import EXPECTED_TOPICS
+from phri_data.datasets.reader import open_intact
 from phri_data.errors import PhriDataError
 from phri_data.store.manifest import read_manifest
 from phri_data.store.mcapfile.check import check_mcap
@@ -134,7 +134,7 @@ def test_manifest_readers_raise_only_phri_data_errors(obj: Any, raw: bytes | Non
         path = Path(tmp) / "dataset.json"
         path.write_bytes(raw if raw is not None else json.dumps(obj).encode())
         _only_phri_errors(read_manifest, tmp)
-        _only_phri_errors(open_checked, tmp)
+        _only_phri_errors(open_intact, tmp)
         lenient_manifest(tmp)  # never raises: reports problems instead
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import re
 from pathlib import Path
@@ -28,6 +29,15 @@ def corrupt_steps(dataset: Path, session_id: str, column: str, row: int, value: 
     new = pa.FixedSizeListArray.from_arrays(pa.array(flat), width)
     pq.write_table(table.set_column(table.column_names.index(column), column, new), path)
     return path
+
+
+def relist(dataset: Path, rel: str) -> None:
+    """Update dataset.json's size and sha256 of ``rel`` (a careless but consistent edit)."""
+    manifest = dataset / "dataset.json"
+    obj = json.loads(manifest.read_text())
+    data = (dataset / rel).read_bytes()
+    obj["files"][rel] = {"sha256": hashlib.sha256(data).hexdigest(), "bytes": len(data)}
+    manifest.write_text(json.dumps(obj))
 
 
 def test_opens_the_sessions_in_manifest_order_with_rows_steps_and_configs(
@@ -68,7 +78,7 @@ def test_a_newer_major_format_version_is_refused_naming_both(dataset_copy: Path)
 
 def test_a_missing_sessions_table_is_named(dataset_copy: Path) -> None:
     (dataset_copy / "tables" / "sessions.parquet").unlink()
-    with pytest.raises(DatasetError, match=r"sessions\.parquet: table not found"):
+    with pytest.raises(DatasetError, match=r"sessions\.parquet: listed in dataset.json but missing"):
         open_dataset(dataset_copy)
 
 
@@ -104,6 +114,9 @@ def test_bad_config_json_is_named(dataset_copy: Path) -> None:
     configs[1] = json.dumps({**json.loads(configs[1]), "warp_drive": 1})
     idx = table.column_names.index("config_json")
     pq.write_table(table.set_column(idx, "config_json", pa.array(configs, pa.string())), path)
+    with pytest.raises(DatasetError, match=r"sessions\.parquet: \d+ bytes, dataset.json says"):
+        open_dataset(dataset_copy)
+    relist(dataset_copy, "tables/sessions.parquet")
     ds = open_dataset(dataset_copy)
     with pytest.raises(DatasetError, match=r"sessions\.parquet.*config_json.*not JSON"):
         ds.config(ds.sessions[0].session_id)

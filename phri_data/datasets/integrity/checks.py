@@ -1,24 +1,15 @@
-"""Dataset layout helpers and the cheap integrity check every `phri dataset` command runs first.
+"""Dataset layout helpers shared by `open_dataset` and `phri dataset verify` / ``repair``:
+session file paths, the sessions-table check and the NaN / inf finders.
 
-`open_checked` is what ``info``, ``sql``, ``merge`` and ``split`` require before they read
-anything, at a cost independent of the data volume (no MCAP is opened, no 1 kHz table is read):
-
-* ``dataset.json`` parses (`read_manifest`: format version, paths that stay inside, unique ids);
-* every listed file exists inside the dataset with the listed size (one ``stat`` per file);
-* ``tables/sessions.parquet`` is listed, readable, has one row per listed session and no other,
-  unique session ids, and only finite numbers (NaN / inf are refused, nulls allowed).
-
-Damage these checks cannot see without reading the data (a flipped bit inside an MCAP or a
-steps table) is what `phri dataset verify` is for; the commands that copy data (merge, split)
-also check every sha256 while copying.
+Damage the cheap open checks cannot see without reading the data (a flipped bit inside an MCAP
+or a steps table) is what `phri dataset verify` is for; the commands that copy data (merge,
+split) also check every sha256 while copying.
 """
 
 from __future__ import annotations
 
-import os
 import re
 from collections import Counter
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Final
 
@@ -31,10 +22,8 @@ from phri_data.store.dataset_tables import CORRECTIONS_TABLE, PLANS_TABLE, SESSI
 from phri_data.store.manifest import (
     MANIFEST_NAME,
     Manifest,
-    dataset_path,
-    read_manifest,
 )
-from phri_data.store.tables import check_session_id, read_parquet
+from phri_data.store.tables import check_session_id
 
 BACKUP_DIR: Final = ".repair-backup"
 """Where `phri dataset repair` keeps every file it replaced (never listed, never read)."""
@@ -96,60 +85,24 @@ def nonfinite_problems(table: pa.Table, label_column: str = "session_id") -> lis
     return out
 
 
-@dataclass(frozen=True)
-class CheckedDataset:
-    """A dataset that passed `open_checked`: its manifest and sessions table."""
-
-    root: Path
-    manifest: Manifest
-    sessions: pa.Table
-
-    def path(self, rel: str) -> Path:
-        """Absolute path of a listed file (checked to stay inside the dataset)."""
-        return dataset_path(self.root, rel)
-
-
-def open_checked(root: str | os.PathLike[str]) -> CheckedDataset:
-    """Run the cheap checks of the module docstring; DatasetError (one line, naming the file)
-    on the first problem, with a hint to run `phri dataset verify`."""
-    base = Path(root)
-    if not base.is_dir():
-        raise DatasetError(f"{base}: not a directory")
-    if not (base / MANIFEST_NAME).is_file():
-        raise DatasetError(f"{base}: not a phri-data dataset (no {MANIFEST_NAME})")
-    manifest = read_manifest(base)
-    hint = f"(run `phri dataset verify {base}`)"
-    for rel, entry in sorted(manifest.files.items()):
-        path = dataset_path(base, rel)
-        if not path.is_file():
-            raise DatasetError(f"{path}: listed in {MANIFEST_NAME} but missing {hint}")
-        size = path.stat().st_size
-        if size != entry.bytes:
-            raise DatasetError(f"{path}: {size} bytes, {MANIFEST_NAME} says {entry.bytes} {hint}")
-    if SESSIONS_TABLE not in manifest.files:
-        raise DatasetError(f"{base / MANIFEST_NAME}: does not list {SESSIONS_TABLE}")
-    table_path = base / SESSIONS_TABLE
-    sessions = read_parquet(table_path)
-    check_sessions_table(sessions, manifest, table_path)
-    return CheckedDataset(root=base, manifest=manifest, sessions=sessions)
-
-
 def check_sessions_table(table: pa.Table, manifest: Manifest, where: Path) -> None:
-    """Raise DatasetError unless ``table`` has the required columns, one row per manifest
-    session and no other, and only finite numbers."""
+    """Raise DatasetError unless ``table`` has the required columns, valid and unique session
+    ids, no row of a session the manifest does not list, and only finite numbers (a listed
+    session without a row is a problem of that session, `Dataset.check_session`)."""
     missing = [c for c in REQUIRED_SESSION_COLUMNS if c not in table.column_names]
     if missing:
         raise DatasetError(f"{where}: missing columns {missing}")
-    counts = Counter(table.column("session_id").to_pylist())
+    ids = table.column("session_id").to_pylist()
+    for i, sid in enumerate(ids):
+        if not isinstance(sid, str) or not sid:
+            raise DatasetError(f"{where}: row {i}: field 'session_id' = {sid!r} is invalid")
+    counts = Counter(ids)
     dupes = sorted(str(i) for i, n in counts.items() if n > 1)
     if dupes:
         raise DatasetError(f"{where}: duplicate session ids {dupes[:5]}")
-    listed, seen = set(manifest.sessions), set(counts)
-    extra, absent = sorted(seen - listed), sorted(listed - seen)
+    extra = sorted(set(counts) - set(manifest.sessions))
     if extra:
         raise DatasetError(f"{where}: rows of sessions not in {MANIFEST_NAME}: {extra[:5]}")
-    if absent:
-        raise DatasetError(f"{where}: no row for listed sessions {absent[:5]}")
     problems = nonfinite_problems(table)
     if problems:
         raise DatasetError(f"{where}: {problems[0]}")
