@@ -8,7 +8,7 @@ import typer
 
 HELP = """Open one session (simulated or imported) in the Rerun viewer.
 
-Shows the animated arm (URDF + /tf), the human force as an arrow at the end effector, the measured and Kalman-predicted hand with its 2σ ellipsoid, the planned, deformed and executed paths, the task scene, θ̂(t) against θ* (one series per learner with --evaluation), correction events and the session metadata, in a default layout.
+Shows the animated arm (URDF + /tf), the human force as an arrow at the end effector, the measured and Kalman-predicted hand with its 2σ ellipsoid, the planned, deformed and executed paths, the task scene, θ̂(t) against θ* (one series per learner with --evaluation), correction events and the session metadata, in a default layout. Time is session seconds since the session start (one duration timeline for the arm and every layer). An imported study session, which logged joint torques but no wrench, shows ‖τ_H‖ in total and per joint (N·m) in the force panel instead.
 
 PATH is a session .mcap file or a dataset folder (then --session picks the session). A truncated or damaged MCAP (a killed recorder) is recovered: every complete chunk is shown and the command says how much was readable.
 

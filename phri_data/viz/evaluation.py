@@ -17,9 +17,10 @@ from phri_data.viz.streams import F64, I64
 def evaluation_thetas(evaluation_dir: Path, session_id: str) -> dict[str, tuple[I64, F64]]:
     """``{learner: (t_ns (K,), θ̂ (K, F))}`` for ``session_id``, learners in file order.
 
-    t_s of the evaluation (s since the session start) becomes ns on the session's log-time
-    axis. Learners without a weight estimate (null θ̂) are left out. Raises ViewerError when
-    the folder is not an evaluation or did not evaluate this session.
+    t_s of the evaluation (s since the session start) becomes ns of session time, the
+    viewer's duration timeline (`phri_data.viz.timeline.TIMELINE`) that the arm also uses.
+    Learners without a weight estimate (null θ̂) are left out. Raises ViewerError when the
+    folder is not an evaluation or did not evaluate this session.
     """
     path = evaluation_dir / THETAS_FILE
     if not path.is_file():

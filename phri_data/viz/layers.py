@@ -1,15 +1,17 @@
 """The layers `phri view` adds on top of Rerun's own MCAP import, sent as columns.
 
 Every layer is one `rerun.RecordingStream.send_columns` call per entity (never a per-row
-``log`` at 1 kHz), on the ``message_log_time`` timeline that Rerun's MCAP importer also uses,
-so scrubbing moves the imported arm and these layers together. 3D layers live under
-`WORLD_ROOT` in the ``world`` transform frame (the frame of ``/ee_pose`` and the root of
-``/tf_static``); plots live under `PLOTS_ROOT`.
+``log`` at 1 kHz), on the session-time duration timeline (`phri_data.viz.timeline`, s since
+the session start) that the imported arm also uses, so scrubbing moves the arm and these
+layers together. 3D layers live under `WORLD_ROOT` in the ``world`` transform frame (the frame
+of ``/ee_pose`` and the root of ``/tf_static``); plots live under `PLOTS_ROOT`.
 
 | entity | archetype | what |
 |---|---|---|
-| ``/world/human/force`` | Arrows3D | F_H at the EE, `FORCE_ARROW_M_PER_N` m per N, 1 kHz |
-| ``/plots/force/magnitude`` | Scalars | ‖F_H‖ (N) |
+| ``/world/human/force`` | Arrows3D | F_H at the EE, `FORCE_ARROW_M_PER_N` m per N, 1 kHz (1) |
+| ``/plots/force/magnitude`` | Scalars | ‖F_H‖ (N) (1) |
+| ``/plots/force/tau_human/total`` | Scalars | ‖τ_H‖ over the 7 joints (N·m) (2) |
+| ``/plots/force/tau_human/joint_<j>`` | Scalars | abs(τ_H,j), j = 1..7 (N·m) (2) |
 | ``/world/human/hand_measured`` | Points3D | measured hand (mocap rate) |
 | ``/world/human/hand_predicted`` | Ellipsoids3D | Kalman prediction, 2σ covariance ellipsoid |
 | ``/world/human/hand_horizon`` | LineStrips3D | the predicted horizon |
@@ -18,13 +20,17 @@ so scrubbing moves the imported arm and these layers together. 3D layers live un
 | ``/plots/theta/<feature>/<learner>`` | Scalars | θ̂(t) per learner; ``.../true`` is θ* |
 | ``/events/log`` | TextLog | corrections (start/end), replans, goal reached |
 | ``/session/info`` | TextDocument | task, learner, human model and parameters |
+
+(1) a simulated session, or any with a nonzero wrench; (2) instead, another session whose
+wrench is absent or all zero but whose human joint torques are not (`force_source`: the
+imported study sessions).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Final
+from typing import Any, Final, Literal
 
 import numpy as np
 import rerun as rr
@@ -32,9 +38,8 @@ from scipy.spatial.transform import Rotation
 
 from phri_data.tasks.base import Scene
 from phri_data.viz.streams import F64, I64, SessionStreams, TimedPaths
+from phri_data.viz.timeline import time_column
 
-TIMELINE: Final = "message_log_time"
-"""Timeline shared with Rerun's MCAP importer (timestamps; sim time starts at the epoch)."""
 WORLD_FRAME: Final = "world"
 WORLD_ROOT: Final = "/world"
 PLOTS_ROOT: Final = "/plots"
@@ -69,16 +74,39 @@ LEARNER_PALETTE: Final = (
 )
 
 
-def time_column(t_ns: I64) -> rr.TimeColumn:
-    return rr.TimeColumn(TIMELINE, timestamp=np.asarray(t_ns, dtype=np.int64).astype("M8[ns]"))
-
-
 def in_world(rec: rr.RecordingStream, entity: str) -> None:
     rec.log(entity, rr.CoordinateFrame(WORLD_FRAME), static=True)
 
 
+ForceSource = Literal["wrench", "joint_torque"]
+SIMULATED: Final = "simulation"
+"""The ``source`` fact of a session `phri record` simulated."""
+
+
+def force_source(s: SessionStreams) -> ForceSource:
+    """What the force panel shows: ``"joint_torque"`` (‖τ_H‖) for a session whose wrench is
+    absent or all zero but whose human joint torques are not (an imported study session: the
+    studies logged τ_H only), else ``"wrench"`` (‖F_H‖). A simulated session (fact ``source``
+    = ``simulation``) always has a wrench, zero until the human first pushes, and a noisy τ_H."""
+    if s.facts.get("source") == SIMULATED:
+        return "wrench"
+    wrench = s.wrench_ee_N
+    no_wrench = not wrench.size or not np.any(np.nan_to_num(wrench))
+    has_torque = bool(s.tau_human_Nm.size) and bool(np.any(np.nan_to_num(s.tau_human_Nm)))
+    return "joint_torque" if no_wrench and has_torque else "wrench"
+
+
+def joint_torque_entity(part: str) -> str:
+    """Plot entity of the ‖τ_H‖ panel: ``part`` is ``total`` or ``joint_1`` .. ``joint_7``."""
+    return f"{PLOTS_ROOT}/force/tau_human/{part}"
+
+
 def send_force(rec: rr.RecordingStream, s: SessionStreams) -> None:
-    """Human force arrows at the EE and the force magnitude plot."""
+    """Human force arrows at the EE and the force magnitude plot; for a session without a
+    wrench (`force_source`) the joint torque plots (`send_joint_torque`) instead."""
+    if force_source(s) == "joint_torque":
+        send_joint_torque(rec, s)
+        return
     if not s.wrench_t_ns.size:
         return
     force = s.wrench_ee_N[:, :3]
@@ -98,6 +126,27 @@ def send_force(rec: rr.RecordingStream, s: SessionStreams) -> None:
         indexes=[time_column(s.wrench_t_ns)],
         columns=rr.Scalars.columns(scalars=np.linalg.norm(force, axis=1)),
     )
+
+
+def send_joint_torque(rec: rr.RecordingStream, s: SessionStreams) -> None:
+    """‖τ_H‖ (Euclidean over the joints) and abs(τ_H,j) per joint, N·m, at every
+    /human/joint_torque sample (an imported session's rows without interaction are 0)."""
+    if not s.tau_human_t_ns.size:
+        return
+    tau = s.tau_human_Nm
+    series = [("total", "‖τ_H‖ (N·m)", np.linalg.norm(tau, axis=1), COLORS["force"], 2.0)]
+    for j in range(tau.shape[1]):
+        color = LEARNER_PALETTE[j % len(LEARNER_PALETTE)]
+        name = f"|τ_H| joint {j + 1} (N·m)"
+        series.append((f"joint_{j + 1}", name, np.abs(tau[:, j]), color, 1.0))
+    for part, name, values, color, width in series:
+        entity = joint_torque_entity(part)
+        rec.log(entity, rr.SeriesLines(colors=[color], names=[name], widths=[width]), static=True)
+        rec.send_columns(
+            entity,
+            indexes=[time_column(s.tau_human_t_ns)],
+            columns=rr.Scalars.columns(scalars=values),
+        )
 
 
 def send_hand(rec: rr.RecordingStream, s: SessionStreams) -> None:

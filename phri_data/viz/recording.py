@@ -4,11 +4,13 @@
    into a temporary indexed MCAP (`phri_data.store.mcapfile.recovery.recover_mcap`): Rerun's
    importer alone turns such a file into an empty recording that exits 0. The (rebuilt) file
    is then scanned once for the viewer's topics (`phri_data.store.mcapfile.scan`).
-2. Rerun's own MCAP importer (``log_file_from_path``, the same code as ``rerun mcap convert``)
-   brings the robot from ``/robot_description`` + ``/tf``, the EE pose and the joint plots.
-3. `phri_data.viz.layers` adds force arrows, the hand and its prediction, the paths, the task
-   scene, θ̂ per learner (also from an evaluation's ``thetas.parquet``), events and the
-   metadata panel, all as columns, and `phri_data.viz.blueprint` lays them out.
+2. Rerun's own MCAP reader (``rerun.chunk.McapReader``, the same code as ``rerun mcap
+   convert``) brings the robot from ``/robot_description`` + ``/tf``, the EE pose and the
+   joint plots, on the session-time duration timeline (`phri_data.viz.timeline.send_mcap`).
+3. `phri_data.viz.layers` adds force arrows (or, for a session without a wrench, ‖τ_H‖), the
+   hand and its prediction, the paths, the task scene, θ̂ per learner (also from an
+   evaluation's ``thetas.parquet``), events and the metadata panel, all as columns on the same
+   timeline, and `phri_data.viz.blueprint` lays them out.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from phri_data.viz import layers
 from phri_data.viz.blueprint import default_blueprint
 from phri_data.viz.evaluation import evaluation_thetas
 from phri_data.viz.streams import VIEW_TOPICS, SessionStreams, decode_streams
+from phri_data.viz.timeline import send_mcap
 
 APPLICATION_ID: Final = "phri-data"
 
@@ -76,11 +79,14 @@ def build_rrd(mcap_path: Path, rrd_path: Path, evaluation_dir: Path | None = Non
             if not has_footer(mcap_path):
                 source = Path(tmp) / "recovered.mcap"
                 report = recover_mcap(mcap_path, source)
-            rec.log_file_from_path(source)  # Rerun's importer runs in its own thread
             scan = scan_mcap(source, VIEW_TOPICS)
             if not scan.message_count():
                 reason = "; ".join(report.problems) if report else "no message"
                 raise ViewerError(f"{mcap_path}: no readable message ({reason})")
+            try:
+                send_mcap(rec, source)
+            except Exception as err:  # rerun raises plain exceptions for unreadable files
+                raise ViewerError(f"{mcap_path}: Rerun cannot import the MCAP: {err}") from err
             streams = decode_streams(scan)
             first, last = streams.t_range_ns
             recovery = None
@@ -118,7 +124,7 @@ def _send_layers(
     recovery: str | None,
 ) -> None:
     features = streams.feature_names
-    rec.send_blueprint(default_blueprint(features))
+    rec.send_blueprint(default_blueprint(features, layers.force_source(streams)))
     layers.send_force(rec, streams)
     layers.send_hand(rec, streams)
     layers.send_plans(rec, streams)

@@ -1,4 +1,6 @@
-"""`phri view`: the .rrd of a session verifies and holds every layer `phri view` adds."""
+"""`phri view`: the .rrd of a session verifies, holds every layer `phri view` adds, and puts
+the arm and the layers on one duration timeline in session seconds (read back with
+rerun-sdk's chunk API)."""
 
 from __future__ import annotations
 
@@ -9,12 +11,22 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
 import pytest
 from helpers import rerun_cli, rrd_columns, rrd_rows, run_cli, tree_bytes
+from rrd_read import blueprint_values, index_types, recording_chunks, series, timeline_range_s
 
 from phri_data.cli.main import main
+from phri_data.evaluators.outputs import THETAS_FILE
+from phri_data.robot.description import JOINT_NAMES
 from phri_data.store.mcapfile.recovery import recover_mcap
 from phri_data.store.mcapfile.scan import scan_mcap
+from phri_data.viz.blueprint import FORCE_PANEL_NAMES
+from phri_data.viz.layers import joint_torque_entity
+from phri_data.viz.timeline import TIMELINE
 
 SESSION = "cup-map-rational-s0-0000"
 
@@ -67,6 +79,31 @@ def _mcap(dataset: Path) -> Path:
     return dataset / "sessions" / f"{SESSION}.mcap"
 
 
+DURATION = pa.duration("ns")
+MARGIN_S = 0.01
+ARM = ("/tf", "/joint_states/position", "/ee_pose")
+
+
+def _duration_s(mcap: Path) -> float:
+    """The session's duration (s) from its own metadata record."""
+    return float(scan_mcap(mcap, []).metadata["session"]["duration_s"])
+
+
+def _assert_one_session_axis(rrd: Path, mcap: Path, entities: tuple[str, ...]) -> None:
+    """Every temporal entity is on `TIMELINE` only, a duration timeline spanning the session
+    (0 .. duration_s, within `MARGIN_S`); ``entities`` are among them; the viewer opens on it."""
+    chunks = recording_chunks(rrd)
+    timelines = index_types(chunks)
+    for entity in entities:
+        assert entity in timelines, entity
+    wrong = {e: t for e, t in timelines.items() if t != {TIMELINE: DURATION}}
+    assert not wrong, wrong
+    first, last = timeline_range_s(chunks, TIMELINE)
+    assert 0.0 <= first <= MARGIN_S
+    assert abs(last - _duration_s(mcap)) <= MARGIN_S, (last, _duration_s(mcap))
+    assert blueprint_values(rrd, "TimePanelBlueprint:timeline") == [TIMELINE]
+
+
 def test_saved_rrd_verifies_and_has_every_layer(
     dataset: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -109,6 +146,36 @@ def test_saved_rrd_verifies_and_has_every_layer(
     assert tree_bytes(dataset) == before
 
 
+def test_arm_and_layers_share_one_duration_axis(
+    dataset: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rrd = tmp_path / "t.rrd"
+    res = run_cli(capsys, "view", str(_mcap(dataset)), "--save", str(rrd))
+    assert res.code == 0, res.err
+    layers = (
+        "/world/human/force",
+        "/plots/force/magnitude",
+        "/world/human/hand_measured",
+        "/world/human/hand_predicted",
+        "/world/paths/executed",
+        "/plots/theta/cup/recorded",
+        "/plots/theta/cup/true",
+        "/events/log",
+    )
+    _assert_one_session_axis(rrd, _mcap(dataset), ARM + layers)
+    chunks = recording_chunks(rrd)
+    steps = pq.read_table(dataset / "tables" / "steps" / f"{SESSION}.parquet")
+    t_steps = steps["t_ns"].to_numpy()
+    # Rerun's importer (arm) and phri view (force) put a 1 kHz sample at the same time
+    t_ee, _ = series(chunks, "/ee_pose", "InstancePoses3D:translations", TIMELINE)
+    t_force, _ = series(chunks, "/world/human/force", "Arrows3D:vectors", TIMELINE)
+    np.testing.assert_array_equal(t_ee, t_steps)
+    np.testing.assert_array_equal(t_force, t_steps)
+    t_tf, _ = series(chunks, "/tf", "Transform3D:quaternion", TIMELINE)
+    assert t_tf.size and set(t_tf.tolist()) <= set(t_steps.tolist())
+    assert FORCE_PANEL_NAMES["wrench"] in blueprint_values(rrd, "ViewBlueprint:display_name")
+
+
 def test_evaluation_adds_one_theta_series_per_learner(
     dataset: Path, evaluation: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -131,6 +198,16 @@ def test_evaluation_adds_one_theta_series_per_learner(
     for feature in ("efficiency", "cup"):
         for learner in ("recorded", "map", "qmdp", "true"):
             assert (f"/plots/theta/{feature}/{learner}", "Scalars:scalars") in cols
+    _assert_one_session_axis(rrd, _mcap(dataset), ("/tf", "/plots/theta/cup/qmdp"))
+    thetas = pq.read_table(evaluation / THETAS_FILE)
+    mine = thetas.filter(
+        pc.and_(pc.equal(thetas["session_id"], SESSION), pc.equal(thetas["learner"], "qmdp"))
+    )
+    expected_t = np.round(mine["t_s"].to_numpy() * 1e9).astype(np.int64)
+    expected_cup = [row[1] for row in mine["theta"].to_pylist()]
+    t, values = series(recording_chunks(rrd), "/plots/theta/cup/qmdp", "Scalars:scalars", TIMELINE)
+    np.testing.assert_array_equal(t, expected_t)
+    np.testing.assert_allclose([v[0] for v in values], expected_cup)
 
 
 def test_truncated_mcap_is_recovered(
@@ -255,8 +332,9 @@ def test_serve_binds_localhost_and_prints_url(dataset: Path) -> None:
 def test_imported_study_session_views(
     shared_datasets: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """A real CoRL 2017 session (imported) animates the twin and shows the study's torques as
-    forces at the EE and the weight the study robot learned."""
+    """A real CoRL 2017 session (imported) animates the twin on the session-time axis, shows
+    the study's human joint torques as ‖τ_H‖ per joint and in total (it logged no wrench) and
+    the weight the study robot learned."""
     ds = tmp_path / "corl"
     sid = "corl2017-p00-table-B1"
     res = run_cli(
@@ -277,6 +355,24 @@ def test_imported_study_session_views(
     assert rerun_cli("rrd", "verify", rrd).returncode == 0
     rows = rrd_rows(rrd)
     assert rows[("/tf", "Transform3D:quaternion")] > 0
-    assert rows[("/world/human/force", "Arrows3D:vectors")] > 0
     assert rows[("/plots/theta/table/recorded", "Scalars:scalars")] >= 2
     assert ("/world/scene/table", "Boxes3D:half_sizes") in rows
+    # no wrench logged: no zero arrows or zero ‖F_H‖, the torque panel instead
+    assert not {e for e, _ in rows} & {"/world/human/force", "/plots/force/magnitude"}
+    mcap = ds / "sessions" / f"{sid}.mcap"
+    torque = tuple(joint_torque_entity(p) for p in ("total", "joint_1", "joint_7"))
+    _assert_one_session_axis(rrd, mcap, ARM + torque + ("/plots/theta/table/recorded",))
+    assert FORCE_PANEL_NAMES["joint_torque"] in blueprint_values(rrd, "ViewBlueprint:display_name")
+    steps = pq.read_table(ds / "tables" / "steps" / f"{sid}.parquet")
+    t_steps = steps["t_ns"].to_numpy()
+    tau = np.asarray(steps["tau_human_Nm"].to_pylist(), dtype=np.float64)
+    assert tau.shape == (len(t_steps), len(JOINT_NAMES)) and np.abs(tau).max() > 1.0
+    chunks = recording_chunks(rrd)
+    t, total = series(chunks, joint_torque_entity("total"), "Scalars:scalars", TIMELINE)
+    np.testing.assert_array_equal(t, t_steps)
+    np.testing.assert_allclose([v[0] for v in total], np.linalg.norm(tau, axis=1), rtol=1e-9)
+    for j in range(len(JOINT_NAMES)):
+        entity = joint_torque_entity(f"joint_{j + 1}")
+        t, values = series(chunks, entity, "Scalars:scalars", TIMELINE)
+        np.testing.assert_array_equal(t, t_steps)
+        np.testing.assert_allclose([v[0] for v in values], np.abs(tau[:, j]), rtol=1e-9)
