@@ -78,7 +78,9 @@ def test_a_newer_major_format_version_is_refused_naming_both(dataset_copy: Path)
 
 def test_a_missing_sessions_table_is_named(dataset_copy: Path) -> None:
     (dataset_copy / "tables" / "sessions.parquet").unlink()
-    with pytest.raises(DatasetError, match=r"sessions\.parquet: listed in dataset.json but missing"):
+    with pytest.raises(
+        DatasetError, match=r"sessions\.parquet: listed in dataset.json but missing"
+    ):
         open_dataset(dataset_copy)
 
 
