@@ -63,6 +63,12 @@ class LearnerContext:
     makes no update at this sample (e.g. the end of the plan); ``feature_ranges`` the
     profile's normalisation range per feature name (feature units; empty: none), used by the
     one-feature update.
+
+    ``episode`` is the episode's number in a campaign of episodes with the same participant
+    (0: the first, or a lone session). `Learner.reset` with ``episode == 0`` forgets everything;
+    with ``episode > 0`` a learner that learns over episodes keeps what it learnt (θ̂, belief, GP
+    dictionary, motion-policy parameters) and starts the new episode from it, and one that does
+    not forgets as in episode 0.
     """
 
     task_name: str
@@ -80,6 +86,7 @@ class LearnerContext:
     mu_rad_per_nm: float
     deform: Callable[[Trajectory, Observation, float, int], tuple[Array, Trajectory] | None]
     feature_ranges: Mapping[str, float]
+    episode: int = 0
 
 
 class Learner(Protocol):
@@ -95,7 +102,8 @@ class Learner(Protocol):
         ...
 
     def reset(self, context: LearnerContext, rng: np.random.Generator) -> None:
-        """Forget everything learned and make the initial plan."""
+        """Start an episode and make its initial plan: forget everything learned when
+        ``context.episode == 0``, else keep what carries over (see `LearnerContext`)."""
         ...
 
     def observe(self, obs: Observation) -> None:
