@@ -21,6 +21,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("humans",),
     ("learners",),
     ("plugins",),
+    ("testing",),
     ("store",),
     ("executors",),
     ("metrics",),
@@ -30,6 +31,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("importers",),
     ("calibration",),
     ("viz",),
+    ("api",),
     ("cli",),
 )
 """Bottom to top. The package's own ``__init__`` (its version, `PhriDataError`) is in the first."""

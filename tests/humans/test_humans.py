@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 
 import numpy as np
 import pytest
 from numpy.typing import NDArray
 
+from phri_data import testing
 from phri_data.errors import HumanModelError, RegistryError, TaskError
 from phri_data.humans import (
     HUMANS,
@@ -18,8 +18,8 @@ from phri_data.humans import (
     PathSampler,
     PreferredPath,
     RationalHuman,
-    human_from_params,
     in_contact,
+    make_factory,
     sample_participant,
 )
 from phri_data.humans.params import (
@@ -31,48 +31,11 @@ from phri_data.tasks.features import KEEPOUT_RADIUS_M, LAPTOP_CENTER_WORLD_M, Po
 
 F64 = NDArray[np.float64]
 ALL = HUMANS.names()
-BLOCK = 100  # physics samples per block (100 ms at 1 kHz)
-DT = 1e-3
-
-
-def make_path() -> PreferredPath:
-    """10 s preferred path: 0.05 m/s along x, gentle yaw rotation (world frame)."""
-    t = np.linspace(0.0, 10.0, 101)
-    p = np.stack([0.4 + 0.05 * t, np.zeros_like(t), 0.3 + 0.0 * t], axis=1)
-    yaw = 0.05 * t
-    q = np.stack([0 * t, 0 * t, np.sin(yaw / 2), np.cos(yaw / 2)], axis=1)
-    return PreferredPath(t, p, q)
-
-
-def rollout(
-    human: HumanModel,
-    seed: int,
-    offset_m: F64 | None = None,
-    n_blocks: int = 40,
-    t_start: float = 0.5,
-) -> F64:
-    """Open-loop rollout: the robot sits on the preferred path (+ a constant offset)."""
-    path = make_path()
-    sampler = PathSampler(path)
-    human.reset(path, np.random.default_rng(seed))
-    d = human.params.reaction_delay_s
-    off = np.zeros(3) if offset_m is None else offset_m
-    out = []
-    for b in range(n_blocks):
-        t = t_start + (b * BLOCK + np.arange(BLOCK)) * DT
-        p, q = sampler.pose(t - d)
-        v, w = sampler.velocity(t - d)
-        out.append(human.wrench(t, p + off, q, v, w))
-    return np.concatenate(out)
-
-
-@pytest.fixture(params=ALL)
-def human(request: pytest.FixtureRequest) -> HumanModel:
-    h: HumanModel = HUMANS.get(request.param)()
-    return h
-
-
-OFFSET = np.array([0.0, 0.15, 0.0])  # beyond every preset's threshold
+BLOCK = testing.BLOCK  # physics samples per block (100 ms at 1 kHz)
+DT = testing.DT_S
+make_path = testing.straight_path
+rollout = testing.rollout
+OFFSET = np.array(testing.OFFSET_M)  # beyond every preset's threshold
 
 
 def test_registry_has_all_presets() -> None:
@@ -81,58 +44,65 @@ def test_registry_has_all_presets() -> None:
         HUMANS.get("no-such-human")
 
 
-def test_is_protocol(human: HumanModel) -> None:
-    assert isinstance(human, HumanModel)
-    assert human.name in ALL
+@pytest.mark.parametrize("name", ALL)
+def test_is_protocol(name: str) -> None:
+    testing.check_human_protocol(HUMANS.get(name), name)
 
 
-def test_same_seed_same_output(human: HumanModel) -> None:
-    a = rollout(human, 3, OFFSET)
-    b = rollout(HUMANS.get(human.name)(), 3, OFFSET)
-    np.testing.assert_array_equal(a, b)
+@pytest.mark.parametrize("name", ALL)
+def test_same_seed_same_output(name: str) -> None:
+    testing.check_human_reproducible(HUMANS.get(name))
 
 
-def test_reset_is_clean(human: HumanModel) -> None:
-    a = rollout(human, 5, OFFSET)
-    b = rollout(human, 5, OFFSET)  # same object, reset inside rollout
-    np.testing.assert_array_equal(a, b)
+@pytest.mark.parametrize("name", ALL)
+def test_reset_is_clean(name: str) -> None:
+    testing.check_human_reset(HUMANS.get(name))
 
 
-def test_shapes_finite_bounded(human: HumanModel) -> None:
-    w = rollout(human, 1, OFFSET)
-    assert w.shape == (40 * BLOCK, 6) and w.dtype == np.float64
-    assert np.all(np.isfinite(w))
-    prm = human.params
-    assert np.linalg.norm(w[:, :3], axis=1).max() <= prm.max_force_N * (1 + 1e-12)
-    assert np.linalg.norm(w[:, 3:], axis=1).max() <= prm.max_torque_Nm * (1 + 1e-12)
-    assert in_contact(w).any(), "a 15 cm deviation must trigger a push"
+@pytest.mark.parametrize("name", ALL)
+def test_shapes_finite_bounded(name: str) -> None:
+    testing.check_human_bounded(HUMANS.get(name))
 
 
-def test_zero_wrench_on_preferred_path(human: HumanModel) -> None:
-    w = rollout(human, 2, None, n_blocks=60)
-    assert not np.any(w)
+@pytest.mark.parametrize("name", ALL)
+def test_zero_wrench_on_preferred_path(name: str) -> None:
+    testing.check_human_quiet_on_path(HUMANS.get(name))
 
 
-def test_push_points_back_toward_path(human: HumanModel) -> None:
-    if human.params.mistake_prob > 0:
+@pytest.mark.parametrize("name", ALL)
+def test_push_points_back_toward_path(name: str) -> None:
+    if HUMANS.get(name)().params.mistake_prob > 0:
         pytest.skip("the mistake preset may push the wrong way by design")
-    w = rollout(human, 4, OFFSET, n_blocks=20)
-    mask = in_contact(w)
-    direction = -OFFSET / np.linalg.norm(OFFSET)  # from the robot back to the path
-    along = w[mask, :3] @ direction
-    assert along.mean() > 5.0, along.mean()
-    # pushes are in the documented 10-40 N range at the start of the correction
-    assert 10.0 <= np.abs(w[mask, :3]).max() <= 40.0 + 1e-9
+    testing.check_human_pushes_back(HUMANS.get(name))
 
 
-def test_params_json_complete_and_recreate(human: HumanModel) -> None:
-    d = human.params_dict()
-    text = json.dumps(d, allow_nan=False)
-    fields = {f.name for f in dataclasses.fields(HumanParams)}
-    assert set(d) == fields | {"model"}
-    again = human_from_params(json.loads(text))
-    assert again.name == human.name and again.params == human.params
-    np.testing.assert_array_equal(rollout(human, 9, OFFSET), rollout(again, 9, OFFSET))
+@pytest.mark.parametrize("name", ALL)
+def test_params_json_complete_and_recreate(name: str) -> None:
+    testing.check_human_params(HUMANS.get(name))
+
+
+def test_the_checks_catch_a_broken_human() -> None:
+    """Each check fails, naming the human, on a model that breaks the part it checks."""
+    strong_params = HUMANS.get("rational")().params.replace(max_force_N=100.0, stiffness_N_m=500.0)
+    strong = make_factory("strong", strong_params)
+
+    class Restless(RationalHuman):
+        def wrench(self, *args: object) -> F64:
+            return super().wrench(*args) + 0.5  # type: ignore[arg-type]
+
+    class Unrecorded(RationalHuman):
+        def params_dict(self) -> dict[str, float | int | str]:
+            return {"model": self.name, "max_force_N": self.params.max_force_N}
+
+    with pytest.raises(AssertionError, match="'rational': name is not the registered name 'x'"):
+        testing.check_human_protocol(HUMANS.get("rational"), "x")
+    with pytest.raises(AssertionError, match="'restless': pushes a robot that is on its path"):
+        testing.check_human_quiet_on_path(lambda: Restless(name="restless"))
+    with pytest.raises(AssertionError, match=r"'strong': largest push component .* outside"):
+        testing.check_human_pushes_back(strong)
+    testing.check_human_pushes_back(strong, force_range_N=(10.0, 100.0))
+    with pytest.raises(AssertionError, match=r"'unrecorded': params_dict\(\) keys differ"):
+        testing.check_human_params(lambda: Unrecorded(name="unrecorded"))
 
 
 def test_keyword_override_and_validation() -> None:
@@ -282,8 +252,8 @@ def test_nearest_reference_ignores_lag_along_path() -> None:
     lag = np.array([-0.07, 0.0, 0.0])  # 0.05 m/s * 1.4 s behind, still on the path line
     timed = HUMANS.get("rational")(reference="time")
     nearest = HUMANS.get("rational")(nearest_window_s=2.0)
-    assert in_contact(rollout(timed, 0, lag, n_blocks=10, t_start=2.0)).any()
-    assert not in_contact(rollout(nearest, 0, lag, n_blocks=10, t_start=2.0)).any()
+    assert in_contact(rollout(timed, 0, lag, n_blocks=10, t_start_s=2.0)).any()
+    assert not in_contact(rollout(nearest, 0, lag, n_blocks=10, t_start_s=2.0)).any()
 
 
 def test_beta_limits() -> None:
@@ -392,16 +362,7 @@ def test_the_integral_part_pushes_harder_while_the_robot_resists() -> None:
 
 
 def _rollout_on(path: PreferredPath, human: HumanModel, offset_m: F64, n_blocks: int = 20) -> F64:
-    sampler = PathSampler(path)
-    human.reset(path, np.random.default_rng(0))
-    d = human.params.reaction_delay_s
-    out = []
-    for b in range(n_blocks):
-        t = 0.5 + (b * BLOCK + np.arange(BLOCK)) * DT
-        p, q = sampler.pose(t - d)
-        v, w = sampler.velocity(t - d)
-        out.append(human.wrench(t, p + offset_m, q, v, w))
-    return np.concatenate(out)
+    return rollout(human, 0, offset_m, n_blocks, path=path)
 
 
 @pytest.mark.parametrize(

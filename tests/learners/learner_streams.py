@@ -1,4 +1,5 @@
-"""Synthetic interaction samples shared by the learner tests."""
+"""Synthetic interaction samples shared by the learner tests (`noisy_stream` is the contract
+checks' own, from `phri_data.testing`)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,9 @@ import numpy as np
 from phri_data.learners import Observation
 from phri_data.learners.base import Learner
 from phri_data.robot.kinematics import ArmKinematics
-from phri_data.tasks import TASKS
+from phri_data.testing import noisy_stream
+
+__all__ = ["noisy_stream", "push"]
 
 
 def push(
@@ -27,27 +30,3 @@ def push(
         ee_pos_world_m=kin.ee_position(q),
         wrench_ee_N=wrench,
     )
-
-
-def noisy_stream(
-    task_name: str, seed: int, n: int = 30, scale_Nm: float = 6.0
-) -> list[Observation]:
-    """Noisy torques along the start-goal line, two of three samples interacting."""
-    task = TASKS.get(task_name)
-    rng = np.random.default_rng(seed)
-    start, goal = np.asarray(task.start_q_rad), np.asarray(task.goal_q_rad)
-    out = []
-    for i in range(n):
-        s = (i + 1) / (n + 2)
-        out.append(
-            Observation(
-                t_s=s * task.duration_s,
-                q_rad=start + s * (goal - start),
-                qd_rad_s=np.zeros(7),
-                tau_human_Nm=rng.normal(0.0, scale_Nm, 7),
-                interacting=i % 3 != 0,
-                ee_pos_world_m=np.zeros(3),
-                wrench_ee_N=np.zeros(6),
-            )
-        )
-    return out

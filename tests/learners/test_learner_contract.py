@@ -1,12 +1,12 @@
-"""Contract tests over every registered learner and objective task."""
+"""Contract tests over every registered learner and objective task (`phri_data.testing`, the
+checks a plug-in author runs on their own learner)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from learner_streams import noisy_stream
 
-from phri_data.errors import LearnerError
+from phri_data import testing
 from phri_data.learners import LEARNERS, Observation
 from phri_data.learners.context import build_learner_context
 from phri_data.robot.kinematics import ArmKinematics
@@ -20,56 +20,77 @@ def _skip_if_not_applicable(name: str, task: str) -> None:
         pytest.skip(f"{name} does not apply to {TASKS.get(task).kind} task {task}")
 
 
-def _run(name: str, task: str, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    learner = LEARNERS.get(name)()
-    context = build_learner_context(TASKS.get(task), ArmKinematics())
-    learner.reset(context, np.random.default_rng(seed))
-    for obs in noisy_stream(task, seed, n=40):
-        learner.observe(obs)
-    assert learner.theta_ is not None
-    return learner.theta_.copy(), learner.plan().waypoints_rad.copy()
-
-
 @pytest.mark.parametrize("name", LEARNERS.names())
 @pytest.mark.parametrize("task", ["cup", "laptop"])
 def test_same_seed_same_output_no_nan_and_bounds(name: str, task: str) -> None:
     _skip_if_not_applicable(name, task)
-    theta_a, plan_a = _run(name, task, 3)
-    theta_b, plan_b = _run(name, task, 3)
-    np.testing.assert_array_equal(theta_a, theta_b)
-    np.testing.assert_array_equal(plan_a, plan_b)
-    t = TASKS.get(task)
-    assert np.all(np.isfinite(theta_a)) and np.all(np.isfinite(plan_a))
-    assert theta_a.shape == (len(t.feature_names),)
-    assert plan_a.ndim == 2 and plan_a.shape[1] == 7
-    assert np.all(theta_a >= 0.0) and np.all(theta_a <= np.asarray(t.theta_max) + 1e-12)
+    testing.check_learner_reproducible(LEARNERS.get(name), task)
 
 
 @pytest.mark.parametrize("name", LEARNERS.names())
 @pytest.mark.parametrize("task", OBJECTIVE_TASKS)
 def test_reset_is_clean(name: str, task: str) -> None:
     _skip_if_not_applicable(name, task)
-    learner = LEARNERS.get(name)()
-    context = build_learner_context(TASKS.get(task), ArmKinematics())
-    learner.reset(context, np.random.default_rng(0))
-    theta0 = np.array(learner.theta_)
-    plan0 = learner.plan()
-    np.testing.assert_array_equal(theta0, np.asarray(TASKS.get(task).theta0))
-    assert plan0.t_s[0] == 0.0 and np.all(np.diff(plan0.t_s) > 0)
-    np.testing.assert_allclose(plan0.waypoints_rad[0], TASKS.get(task).start_q_rad)
-    np.testing.assert_allclose(plan0.waypoints_rad[-1], TASKS.get(task).goal_q_rad)
-    for obs in noisy_stream(task, 1, n=10):
-        learner.observe(obs)
-    learner.reset(context, np.random.default_rng(0))
-    np.testing.assert_array_equal(learner.theta_, theta0)
-    np.testing.assert_array_equal(learner.plan().waypoints_rad, plan0.waypoints_rad)
-    assert learner.deformed_ is None
+    testing.check_learner_reset(LEARNERS.get(name), task)
 
 
 @pytest.mark.parametrize("name", LEARNERS.names())
 def test_use_before_reset_is_an_error(name: str) -> None:
-    with pytest.raises(LearnerError, match="before reset"):
-        LEARNERS.get(name)().plan()
+    testing.check_learner_needs_reset(LEARNERS.get(name))
+
+
+@pytest.mark.parametrize("name", LEARNERS.names())
+def test_state_is_json_and_the_name_is_the_registered_one(name: str) -> None:
+    _skip_if_not_applicable(name, "cup")
+    testing.check_learner_state(LEARNERS.get(name), "cup", name=name)
+
+
+@pytest.mark.parametrize("name", LEARNERS.names())
+def test_no_nan_over_a_long_noisy_session(name: str) -> None:
+    """A full 15 s session of noisy interaction samples (150 at 10 Hz, two thirds pushing)."""
+    _skip_if_not_applicable(name, "table")
+    testing.check_learner_long_session(LEARNERS.get(name), "table")
+
+
+def test_the_checks_catch_a_broken_learner() -> None:
+    """Each check fails, naming the learner, on a learner that breaks the part it checks."""
+    from phri_data.learners.base import LearnerContext
+    from phri_data.learners.baseline import NoLearning
+    from phri_data.learners.map_update import MapLearner
+
+    class Unclipped(MapLearner):
+        name = "unclipped"
+
+        def observe(self, obs: Observation) -> None:
+            super().observe(obs)
+            if self.theta_ is not None and obs.interacting:
+                self.theta_ = self.theta_ + 100.0  # leaves [0, θ_max]
+
+    class Sticky(MapLearner):
+        name = "sticky"
+
+        def reset(self, context: LearnerContext, rng: np.random.Generator) -> None:
+            kept = self.deformed_  # reset forgets to clear it
+            super().reset(context, rng)
+            self.deformed_ = kept
+
+    class Unseeded(NoLearning):
+        name = "unseeded"
+
+        def reset(self, context: LearnerContext, rng: np.random.Generator) -> None:
+            super().reset(context, rng)
+            self.theta_ = np.random.default_rng().uniform(0.0, 0.5, len(context.theta0))
+
+    with pytest.raises(AssertionError, match=r"'unclipped' on 'cup': θ̂ .* outside \[0, θ_max"):
+        testing.check_learner_reproducible(Unclipped, "cup")
+    with pytest.raises(AssertionError, match="'unseeded' on 'cup': two runs with seed 3 differ"):
+        testing.check_learner_reproducible(Unseeded, "cup")
+    with pytest.raises(AssertionError, match="'sticky' on 'table': deformed_ is not None"):
+        testing.check_learner_reset(Sticky, "table")
+    with pytest.raises(AssertionError, match=r"applies_to\('collaborative'\) is False"):
+        testing.check_learner_applies(MapLearner, "transport")
+    with pytest.raises(AssertionError, match="not the registered name 'mine'"):
+        testing.check_learner_state(MapLearner, "cup", name="mine")
 
 
 def test_map_moves_weight_with_the_push_direction() -> None:
@@ -95,18 +116,3 @@ def test_map_moves_weight_with_the_push_direction() -> None:
     )
     assert learner.theta_ is not None and learner.theta_[1] > 0.0
     assert learner.deformed_ is not None and learner.plan_version_ == 2
-
-
-@pytest.mark.parametrize("name", LEARNERS.names())
-def test_no_nan_over_a_long_noisy_session(name: str) -> None:
-    """A full 15 s session of noisy interaction samples (150 at 10 Hz, two thirds pushing)."""
-    _skip_if_not_applicable(name, "table")
-    learner = LEARNERS.get(name)()
-    context = build_learner_context(TASKS.get("table"), ArmKinematics())
-    learner.reset(context, np.random.default_rng(7))
-    for obs in noisy_stream("table", 7, n=150):
-        learner.observe(obs)
-        learner.act(obs)
-        assert learner.theta_ is not None and np.all(np.isfinite(learner.theta_))
-    plan = learner.plan()
-    assert np.all(np.isfinite(plan.waypoints_rad)) and np.all(np.diff(plan.t_s) > 0)
