@@ -100,9 +100,9 @@ def evaluate(
     overwrite: bool = typer.Option(False, help="Replace a previous evaluation at --out."),
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
+    from phri_data.api import evaluate as run_evaluation
     from phri_data.cli.progress import progress_bar
     from phri_data.evaluators.evaluate import ProgressCallback, check_learners
-    from phri_data.evaluators.evaluate import evaluate as run_evaluation
 
     names = check_learners(learners.split(","))
     params = parse_learner_params(learner_param, combine, names)
@@ -119,8 +119,8 @@ def evaluate(
         result = run_evaluation(
             dataset,
             names,
-            mode,
-            out,
+            out=out,
+            mode=mode,
             jobs=jobs,
             executor=executor,
             progress=callback,

@@ -46,22 +46,6 @@ def parse_human_params(pairs: list[str]) -> dict[str, float]:
     return out
 
 
-def resolve_human(
-    human: str, params_file: Path | None, overrides: dict[str, float]
-) -> tuple[str, dict[str, float]]:
-    """The human model and its overrides from --human, --human-params and --human-param."""
-    if params_file is None:
-        return human or "rational", overrides
-    from phri_data.humans.params_file import read_human_params
-
-    doc = read_human_params(params_file)
-    if human and human != doc.model:
-        raise ConfigError(
-            f"--human {human!r} disagrees with --human-params {params_file} (model {doc.model!r})"
-        )
-    return doc.model, {**doc.params, **overrides}
-
-
 def parse_learner_params(pairs: list[str], combine: str = "") -> dict[str, str]:
     """``["mu=0.004"]`` (+ ``--combine``) -> ``{"mu": "0.004"}``; the learner validates values."""
     out: dict[str, str] = {}
@@ -136,31 +120,31 @@ def record(
     overwrite: bool = typer.Option(False, help="Replace an existing dataset at --out."),
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
+    from phri_data.api import record as record_sessions
+    from phri_data.api import record_config
     from phri_data.cli.progress import progress_bar
     from phri_data.executors import make_executor
-    from phri_data.recorders.config import RecordConfig
-    from phri_data.recorders.record import record_dataset
 
     if not math.isfinite(duration) or duration < 0:
         raise ConfigError(f"--duration must be a finite number >= 0, got {duration}")
     params = parse_learner_params(learner_param, combine)
-    model, overrides = resolve_human(human, human_params, parse_human_params(human_param))
-    config = RecordConfig(
-        task=task,
+    config = record_config(
+        task,
         learner=learner,
-        human=model,
+        human=human,
+        human_params=human_params,
+        human_overrides=parse_human_params(human_param),
+        learner_params=params,
         sessions=sessions,
         seed=seed,
         duration_s=duration or None,
         vary_participants=not same_participant,
-        human_overrides=overrides,
-        learner_params=params,
         profile=profile,
         arm=arm,
     )
     make_executor(executor, jobs)  # a bad --executor / --jobs fails before the progress bar
     with progress_bar(f"recording {task}/{learner}", enabled=not quiet) as callback:
-        result = record_dataset(
-            [config], out, jobs=jobs, executor=executor, overwrite=overwrite, progress=callback
+        result = record_sessions(
+            config, out, jobs=jobs, executor=executor, overwrite=overwrite, progress=callback
         )
     typer.echo(f"wrote {len(result.session_ids)} sessions to {result.out_dir}")
