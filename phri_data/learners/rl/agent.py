@@ -40,8 +40,9 @@ the units of β r_human.
 * ``action-biasing``: Q' chooses the action only; targets use max_a' Q.
 * ``control-sharing``: with probability ``share_probability`` the action is argmax_a Ĥ (the
   bound's centre α â_h), otherwise argmax_a Q.
-Knox & Stone anneal the human weight over episodes; one session is one episode here, so the
-weights stay constant.
+Knox & Stone anneal the human weight over episodes: in a campaign of episodes
+(`LearnerContext.episode`) the learners multiply β by ``human_weight_decay``^episode and keep
+the Q function (`GPQAgent.new_episode`); a lone session is one episode with the weights constant.
 
 Defaults: β = 0.005 N⁻² (0.005·(20 N)² = 2 per step, the task reward 2 m from the goal), γ = 0.9 (a
 horizon of ~1 s at dt = 0.1 s), η = learning_rate = 0.5, α = 1.0 (range [−1, 10]; α < 0 makes the
@@ -193,6 +194,45 @@ class GPQAgent:
         self.predictor.reset()
         self._clear()
 
+    def new_episode(self, rng: np.random.Generator, settings: GPQSettings) -> None:
+        """Start another episode with what was learnt: the Q function (GP dictionary) and the
+        reward mean stay; ``settings`` replace the old (e.g. an annealed β), the filter is at
+        rest and there is no previous transition; draws come from rng from now on."""
+        steps, mean = self.n_steps_, self.reward_mean_
+        self.settings = settings
+        self._rng = rng
+        self.predictor.reset()
+        self._clear()
+        self.n_steps_, self.reward_mean_ = steps, mean
+
+    def start_episode(self, rng: np.random.Generator) -> None:
+        """Start a new episode keeping what was learnt (GP, running reward mean, step count):
+        the filter restarts at rest and the next step has no previous transition to learn
+        from; draws come from rng from now on."""
+        self._rng = rng
+        self.predictor.reset()
+        self._z_prev = None
+        self._q_prev = 0.0
+
+    def _bound(self, state: Array, a_hat: Array, sigma: Array) -> tuple[Array, Array, Array]:
+        """The candidates' centre and box [lo, hi] (each (3,) N) at state [p, v] (6,) given the
+        predicted human force â_h and its std σ (3,) N: the prediction-based bound, centre
+        α â_h, half-width λ max(σ, sigma_min_N), within ±max_force_N. A subclass may move it
+        (`phri_data.learners.rl.mpc_gp_q`)."""
+        s = self.settings
+        centre = s.alpha * a_hat
+        width = s.lam * np.maximum(sigma, s.sigma_min_N)
+        lo = np.clip(centre - width, -s.max_force_N, s.max_force_N)
+        hi = np.clip(centre + width, -s.max_force_N, s.max_force_N)
+        return centre, lo, hi
+
+    def _reward(self, state: Array, a_h: Array, r_task: float) -> float:
+        """Reward of the transition into state [p, v] (6,) with measured human force a_h (3,) N:
+        r_task − β ‖a_h‖² in ``reward-shaping`` mode, r_task otherwise (a subclass may shape it
+        otherwise)."""
+        s = self.settings
+        return r_task - (s.beta * float(a_h @ a_h) if s.combine == "reward-shaping" else 0.0)
+
     def step(self, state: Array, a_h_N: Array, r_task: float) -> Array:
         """Learn from the last transition and choose the robot force (3,) N at state [p, v] (6,)
         with measured human force a_h_N (3,) and task reward r_task of reaching this state."""
@@ -207,16 +247,13 @@ class GPQAgent:
             raise LearnerError(f"gp-q: r_task must be finite, got {r_task!r}")
         self.predictor.update(a_h)
         a_hat, sigma = self.predictor.predict()
-        centre = s.alpha * a_hat
-        width = s.lam * np.maximum(sigma, s.sigma_min_N)
-        lo = np.clip(centre - width, -s.max_force_N, s.max_force_N)
-        hi = np.clip(centre + width, -s.max_force_N, s.max_force_N)
+        centre, lo, hi = self._bound(state, a_hat, sigma)
         mid = np.clip(centre, lo, hi)
         cands = mid + self.offsets * np.where(self.offsets < 0, mid - lo, hi - mid)
         z = np.hstack([np.tile(np.concatenate([state, a_hat]), (len(cands), 1)), cands])
         h_hat = -np.sum((cands - centre) ** 2, axis=1)
         if self._z_prev is not None:
-            reward = r_task - (s.beta * float(a_h @ a_h) if s.combine == "reward-shaping" else 0.0)
+            reward = self._reward(state, a_h, r_task)
             self.reward_mean_ += max(1.0 / (self.n_steps_ + 1), MIN_REWARD_RATE) * (
                 reward - self.reward_mean_
             )
