@@ -155,7 +155,8 @@ def test_missing_table(
     )
     path.unlink()
     code, _, err = _evaluate(capsys, copy, tmp_path / "eval")
-    _assert_one_line_error(code, err, str(path), "table not found")
+    expected = "table not found" if table == "steps" else "listed in dataset.json but missing"
+    _assert_one_line_error(code, err, str(path), expected)
     assert not (tmp_path / "eval").exists()
 
 
