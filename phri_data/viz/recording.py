@@ -11,6 +11,9 @@
    hand and its prediction, the paths, the task scene, θ̂ per learner (also from an
    evaluation's ``thetas.parquet``), events and the metadata panel, all as columns on the same
    timeline, and `phri_data.viz.blueprint` lays them out.
+
+Steps 1-3 of one session are `send_session` + `send_session_layers`, which a campaign view
+(`phri_data.viz.campaign`) calls once per episode, shifted in time.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Final
 
+import numpy as np
 import rerun as rr
 
 from phri_data.errors import PhriDataError, ViewerError
@@ -68,43 +72,77 @@ def build_rrd(mcap_path: Path, rrd_path: Path, evaluation_dir: Path | None = Non
     Raises ViewerError (or another PhriDataError) for a file that is not an MCAP, holds no
     readable message, or an evaluation without this session.
     """
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=mcap_path.stem)
+    rec = open_recording(mcap_path.stem, rrd_path)
+    with tempfile.TemporaryDirectory(prefix="phri-view-") as tmp:
+        try:
+            loaded = send_session(rec, mcap_path, Path(tmp), evaluation_dir)
+            _send_layers(rec, loaded.streams, loaded.series, loaded.recovery)
+        finally:
+            rec.flush(timeout_sec=120.0)
+            rec.disconnect()
+    labels = tuple(s.label for s in loaded.series)
+    return RrdResult(rrd_path, loaded.session_id, labels, loaded.recovery)
+
+
+def open_recording(recording_id: str, rrd_path: Path) -> rr.RecordingStream:
+    """A recording stream of `APPLICATION_ID` saving to ``rrd_path``."""
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
     try:
         rec.save(rrd_path)
     except Exception as err:  # rerun raises plain exceptions for unwritable paths
         raise ViewerError(f"{rrd_path}: cannot write the recording: {err}") from err
-    with tempfile.TemporaryDirectory(prefix="phri-view-") as tmp:
-        try:
-            source, report = mcap_path, None
-            if not has_footer(mcap_path):
-                source = Path(tmp) / "recovered.mcap"
-                report = recover_mcap(mcap_path, source)
-            scan = scan_mcap(source, VIEW_TOPICS)
-            if not scan.message_count():
-                reason = "; ".join(report.problems) if report else "no message"
-                raise ViewerError(f"{mcap_path}: no readable message ({reason})")
-            try:
-                send_mcap(rec, source)
-            except Exception as err:  # rerun raises plain exceptions for unreadable files
-                raise ViewerError(f"{mcap_path}: Rerun cannot import the MCAP: {err}") from err
-            streams = decode_streams(scan)
-            first, last = streams.t_range_ns
-            recovery = None
-            if report is not None or scan.damaged_chunks:
-                if report is None:  # intact summary but a damaged chunk inside
-                    report = recover_mcap(mcap_path, Path(tmp) / "checked.mcap")
-                recovery = describe_recovery(report, (last - first) / 1e9)
-            session_id = streams.facts.get("session_id") or mcap_path.stem
-            series = _theta_series(streams, session_id, evaluation_dir)
-            _send_layers(rec, streams, series, recovery)
-        finally:
-            rec.flush(timeout_sec=120.0)
-            rec.disconnect()
-    return RrdResult(rrd_path, session_id, tuple(s.label for s in series), recovery)
+    return rec
+
+
+@dataclass(frozen=True)
+class LoadedSession:
+    """One session `send_session` put in a recording: its id, its decoded streams and θ̂
+    series (times already shifted onto the recording's axis) and any recovery note."""
+
+    session_id: str
+    streams: SessionStreams
+    series: list[layers.ThetaSeries]
+    recovery: str | None
+
+
+def send_session(
+    rec: rr.RecordingStream,
+    mcap_path: Path,
+    scratch: Path,
+    evaluation_dir: Path | None = None,
+    offset_ns: int = 0,
+) -> LoadedSession:
+    """Recover ``mcap_path`` if damaged (into ``scratch``, a folder of the caller's), send
+    Rerun's import of it to ``rec`` and decode the viewer's streams, every time plus
+    ``offset_ns`` (int64 ns; 0 for a lone session). The layers are not sent yet."""
+    source, report = mcap_path, None
+    if not has_footer(mcap_path):
+        source = scratch / "recovered.mcap"
+        report = recover_mcap(mcap_path, source)
+    scan = scan_mcap(source, VIEW_TOPICS)
+    if not scan.message_count():
+        reason = "; ".join(report.problems) if report else "no message"
+        raise ViewerError(f"{mcap_path}: no readable message ({reason})")
+    try:
+        send_mcap(rec, source, offset_ns)
+    except Exception as err:  # rerun raises plain exceptions for unreadable files
+        raise ViewerError(f"{mcap_path}: Rerun cannot import the MCAP: {err}") from err
+    streams = decode_streams(scan)
+    first, last = streams.t_range_ns
+    recovery = None
+    if report is not None or scan.damaged_chunks:
+        if report is None:  # intact summary but a damaged chunk inside
+            report = recover_mcap(mcap_path, scratch / "checked.mcap")
+        recovery = describe_recovery(report, (last - first) / 1e9)
+    if offset_ns:
+        streams = streams.shifted(offset_ns)
+    session_id = streams.facts.get("session_id") or mcap_path.stem
+    series = _theta_series(streams, session_id, evaluation_dir, offset_ns)
+    return LoadedSession(session_id, streams, series, recovery)
 
 
 def _theta_series(
-    streams: SessionStreams, session_id: str, evaluation_dir: Path | None
+    streams: SessionStreams, session_id: str, evaluation_dir: Path | None, offset_ns: int
 ) -> list[layers.ThetaSeries]:
     series = []
     if streams.theta_t_ns.size:
@@ -113,6 +151,7 @@ def _theta_series(
         series.append(layers.ThetaSeries("recorded", label, streams.theta_t_ns, streams.theta))
     if evaluation_dir is not None:
         for learner, (t_ns, theta) in evaluation_thetas(evaluation_dir, session_id).items():
+            t_ns = t_ns + np.int64(offset_ns)
             series.append(layers.ThetaSeries(learner, f"{learner} (replay)", t_ns, theta))
     return series
 
@@ -125,6 +164,16 @@ def _send_layers(
 ) -> None:
     features = streams.feature_names
     rec.send_blueprint(default_blueprint(features, layers.force_source(streams)))
+    send_session_layers(rec, streams, series)
+    labels = tuple(s.label for s in series)
+    layers.send_info(rec, info_markdown(streams, labels, recovery))
+
+
+def send_session_layers(
+    rec: rr.RecordingStream, streams: SessionStreams, series: list[layers.ThetaSeries]
+) -> None:
+    """Every layer of one session but the layout and the info panel, at the streams' times."""
+    features = streams.feature_names
     layers.send_force(rec, streams)
     layers.send_hand(rec, streams)
     layers.send_plans(rec, streams)
@@ -133,8 +182,6 @@ def _send_layers(
         layers.send_scene(rec, scene)
     layers.send_thetas(rec, features, series, streams.theta_star, streams.t_range_ns)
     layers.send_events(rec, streams.events)
-    labels = tuple(s.label for s in series)
-    layers.send_info(rec, info_markdown(streams, labels, recovery))
 
 
 def _scene(task_name: str) -> Scene | None:

@@ -12,6 +12,7 @@ sessions); positions are world frame (m), z up; covariances m².
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -97,6 +98,27 @@ class SessionStreams:
         """θ* (F,) from the session facts, None when unknown."""
         values = _json_list(self.facts.get("theta_star"))
         return np.asarray(values, dtype=np.float64) if values else None
+
+    def shifted(self, offset_ns: int) -> SessionStreams:
+        """The same streams with ``offset_ns`` (int64 ns) added to every time (the event
+        objects keep their own ``t_ns``: the time within their session)."""
+        d = np.int64(offset_ns)
+
+        def paths(p: TimedPaths) -> TimedPaths:
+            return TimedPaths(p.t_ns + d, p.paths)
+
+        return dataclasses.replace(
+            self,
+            ee_t_ns=self.ee_t_ns + d,
+            wrench_t_ns=self.wrench_t_ns + d,
+            tau_human_t_ns=self.tau_human_t_ns + d,
+            hand_measured_t_ns=self.hand_measured_t_ns + d,
+            hand_predicted_t_ns=self.hand_predicted_t_ns + d,
+            hand_horizon=paths(self.hand_horizon),
+            plans={kind: paths(p) for kind, p in self.plans.items()},
+            theta_t_ns=self.theta_t_ns + d,
+            events=[(t + offset_ns, event) for t, event in self.events],
+        )
 
     @property
     def t_range_ns(self) -> tuple[int, int]:

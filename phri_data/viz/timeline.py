@@ -8,15 +8,20 @@ rewritten (`retime_chunk`) to carry the log time as `TIMELINE` only; a publish-t
 header-stamp column that differs from the log time is kept (also a duration), one equal to it
 is dropped. The layers use the same timeline (`time_column`), so the arm, the plots and an
 evaluation's θ̂ share one axis in seconds.
+
+A campaign view (`phri_data.viz.campaign`) puts several sessions on that one axis: each is read
+with an ``offset_ns`` (int64 ns) added to every index column, so no float ever touches a time.
 """
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 from typing import Final
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.compute as pc
 import rerun as rr
 from rerun.chunk import Chunk, McapReader
 
@@ -35,9 +40,10 @@ def time_column(t_ns: I64) -> rr.TimeColumn:
     return rr.TimeColumn(TIMELINE, duration=np.asarray(t_ns, dtype=np.int64).astype("m8[ns]"))
 
 
-def retime_chunk(chunk: Chunk) -> Chunk:
+def retime_chunk(chunk: Chunk, offset_ns: int = 0) -> Chunk:
     """``chunk`` with its log-time index renamed to `TIMELINE` and the indexes equal to it
-    dropped (static chunks and chunks without a log time are returned unchanged)."""
+    dropped (static chunks and chunks without a log time are returned unchanged); a nonzero
+    ``offset_ns`` (ns) is added to every time index that is kept (not to a sequence)."""
     if chunk.is_static:
         return chunk
     batch = chunk.to_record_batch()
@@ -53,6 +59,8 @@ def retime_chunk(chunk: Chunk) -> Chunk:
                 field = pa.field(TIMELINE, field.type, field.nullable, meta)
             elif column.equals(log_time):
                 continue
+            if offset_ns and pa.types.is_temporal(field.type):
+                column = _shifted(column, offset_ns)
         fields.append(field)
         columns.append(column)
     schema = pa.schema(fields, metadata=batch.schema.metadata)
@@ -60,8 +68,14 @@ def retime_chunk(chunk: Chunk) -> Chunk:
     return out
 
 
-def send_mcap(rec: rr.RecordingStream, path: Path) -> None:
+def send_mcap(rec: rr.RecordingStream, path: Path, offset_ns: int = 0) -> None:
     """Everything Rerun's MCAP importer makes of ``path`` (the arm from /robot_description
-    and /tf, EE pose, joint plots, ...) on `TIMELINE`; blocks until it is all queued."""
-    stream = McapReader(path, timeline_type="duration_ns").stream().map(retime_chunk)
-    rec.send_chunks(stream)
+    and /tf, EE pose, joint plots, ...) on `TIMELINE`, each time plus ``offset_ns`` (ns);
+    blocks until it is all queued."""
+    retime = functools.partial(retime_chunk, offset_ns=offset_ns)
+    rec.send_chunks(McapReader(path, timeline_type="duration_ns").stream().map(retime))
+
+
+def _shifted(column: pa.Array, offset_ns: int) -> pa.Array:
+    """A duration or timestamp index column plus ``offset_ns`` ns (of the same type)."""
+    return pc.add(column, pa.scalar(offset_ns, pa.duration("ns"))).cast(column.type)

@@ -3,6 +3,8 @@ viewer.
 
 * ``PATH`` is a session MCAP, or a dataset folder plus ``--session ID`` (optional when the
   dataset holds exactly one session).
+* ``DATASET --campaign ID`` views every episode of a campaign on one time axis
+  (`view_campaign`, `phri_data.viz.campaign`).
 * Without ``--save`` the recording is written to a private temporary folder
   (`private_folder`: ``tempfile.mkdtemp``, mode 0700, one per run) that is removed when the
   command exits.
@@ -33,6 +35,13 @@ from phri_data.datasets.integrity.checks import mcap_rel
 from phri_data.datasets.reader import open_dataset
 from phri_data.errors import ViewerError
 from phri_data.store.atomic import atomic_path
+from phri_data.viz.campaign import (
+    CampaignResult,
+    build_campaign_rrd,
+    campaign_ids,
+    resolve_campaign,
+    shown_ids,
+)
 from phri_data.viz.recording import RrdResult, build_rrd
 
 LOCALHOST: Final = "127.0.0.1"
@@ -55,9 +64,11 @@ def resolve_source(path: Path, session_id: str | None) -> SessionSource:
         ids = [entry.session_id for entry in ds]
         if session_id is None:
             if len(ids) != 1:
-                shown = ", ".join(ids[:5]) + (", ..." if len(ids) > 5 else "")
+                campaigns = campaign_ids(ds)
+                hint = f" or --campaign ID ({shown_ids(campaigns)})" if campaigns else ""
                 raise ViewerError(
-                    f"{path}: dataset holds {len(ids)} sessions; pass --session ID ({shown})"
+                    f"{path}: dataset holds {len(ids)} sessions; pass --session ID "
+                    f"({shown_ids(ids)}){hint}"
                 )
             session_id = ids[0]
         ds.session(session_id)
@@ -127,16 +138,37 @@ def view(
     """Build the recording of the session at ``path``; to ``save``, else to
     ``scratch/recording.rrd`` (a `private_folder`; one of the two is required)."""
     source = resolve_source(path, session_id)
+    target = _target(evaluation, save, scratch)
+    with atomic_path(target, make_parents=True) as tmp:
+        result = build_rrd(source.mcap_path, tmp, evaluation)
+    return dataclasses.replace(result, rrd_path=target), source
+
+
+def view_campaign(
+    path: Path,
+    campaign_id: str,
+    evaluation: Path | None,
+    save: Path | None,
+    scratch: Path | None = None,
+) -> CampaignResult:
+    """Build the recording of every episode of campaign ``campaign_id`` of the dataset
+    ``path`` on one time axis (`phri_data.viz.campaign`); to ``save`` or ``scratch`` as
+    `view`."""
+    campaign = resolve_campaign(path, campaign_id)
+    target = _target(evaluation, save, scratch)
+    with atomic_path(target, make_parents=True) as tmp:
+        result = build_campaign_rrd(campaign, tmp, evaluation)
+    return dataclasses.replace(result, rrd_path=target)
+
+
+def _target(evaluation: Path | None, save: Path | None, scratch: Path | None) -> Path:
+    """Check ``evaluation`` and ``save``; the .rrd to write (``save``, else in ``scratch``)."""
     if evaluation is not None and not evaluation.is_dir():
         raise ViewerError(f"{evaluation}: --evaluation must be a `phri evaluate` output folder")
     if save is not None and save.suffix != ".rrd":
         raise ViewerError(f"{save}: --save must name an .rrd file")
     if save is not None:
-        target = save
-    elif scratch is not None:
-        target = scratch / "recording.rrd"  # a private folder per run: any fixed name will do
-    else:
-        raise ValueError("view() needs save or scratch")
-    with atomic_path(target, make_parents=True) as tmp:
-        result = build_rrd(source.mcap_path, tmp, evaluation)
-    return dataclasses.replace(result, rrd_path=target), source
+        return save
+    if scratch is not None:
+        return scratch / "recording.rrd"  # a private folder per run: any fixed name will do
+    raise ValueError("view() needs save or scratch")
