@@ -128,11 +128,13 @@ def test_nothing_to_recover_is_a_dataset_error_and_writes_nothing(
 def test_check_reports_unindexed_and_foreign_files(session_file: Path) -> None:
     data = session_file.read_bytes()
     assert check_mcap(data, "ok", EXPECTED_TOPICS, profile="ros2").ok
-    assert "profile" in check_mcap(data, "p", profile="ros1").problems[0]
+    # the caller's requirements are policy: the file itself is a valid MCAP
+    other = check_mcap(data, "p", profile="ros1")
+    assert other.valid and not other.ok and "profile" in other.policy[0]
     fewer = {k: v for k, v in EXPECTED_TOPICS.items() if k != "/events"}
-    assert check_mcap(data, "t", fewer).problems == ["unexpected channels ['/events']"]
+    assert check_mcap(data, "t", fewer).findings == ["unexpected channels ['/events']"]
     wrong = {**EXPECTED_TOPICS, "/events": "std_msgs/msg/Int32"}
-    assert "schema 'std_msgs/msg/String'" in check_mcap(data, "w", wrong).problems[0]
+    assert "schema 'std_msgs/msg/String'" in check_mcap(data, "w", wrong).policy[0]
     # the stream reader of the mcap library reads the recovered summary-less prefix too
     with session_file.open("rb") as f:
         assert sum(isinstance(r, Message) for r in StreamReader(f).records) > 0

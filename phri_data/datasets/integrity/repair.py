@@ -154,14 +154,14 @@ def _fix_mcaps(s: RepairState) -> None:
         try:
             rep = recover_mcap(path, work)
         except DatasetError as err:
-            damage = check.problems[0].split(";")[0]
+            damage = check.findings[0].split(";")[0]
             if rel in listed:
                 s.unfixed.append(Problem(rel, f"{damage}; cannot recover: {err}"))
             else:  # e.g. a recorder killed right after creating the file
                 s.backup.move(rel, "unlisted and holds no readable message")
             continue
         lost = f", {rep.chunks_corrupt} corrupt chunks skipped" if rep.chunks_corrupt else ""
-        damage = check.problems[0].split(";")[0]
+        damage = check.findings[0].split(";")[0]
         s.backup.install(
             rel,
             work,

@@ -6,7 +6,9 @@
    MCAPs with `check_mcap` (summary, chunk CRCs, every chunk's start and end time and every
    message index entry against the messages inside, the topics of docs/format.md and schema names,
    profile ``ros2``, the ``session`` Metadata naming the file's session, the ``config.json``
-   attachment); Parquet tables with `verify_tables`.
+   attachment); Parquet tables with `verify_tables`. A session MCAP must meet the project's
+   policy too (Statistics, chunk and message indexes, ...): what `check_mcap` reports as policy,
+   apart from damage, is a problem here like damage.
 3. The tables against the manifest and each other: one sessions row per listed session, each
    session's MCAP and steps table listed, ``n_steps`` = steps rows = /joint_states messages,
    corrections per session = ``n_corrections``.
@@ -225,7 +227,7 @@ def _check_content(buf: Buffer, rel: str, res: _Result) -> None:
 
 def _check_session_mcap(buf: Buffer, rel: str, sid: str | None, res: _Result) -> None:
     check = check_mcap(buf, rel, EXPECTED_TOPICS, profile="ros2")
-    res.problems += check.problems
+    res.problems += check.findings  # damage, and policy: a phri-data session file meets both
     res.facts["joint_states"] = check.message_counts.get("/joint_states")
     res.facts["recovered"] = lost_data(check.metadata)  # rebuilt, and some data was lost
     if not check.has_summary:

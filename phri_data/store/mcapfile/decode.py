@@ -1,13 +1,14 @@
 """Decode a session MCAP back into the record types (the inverse of the session writer).
 
-`decode_session` reads a complete session file (docs/format.md) and returns its
-`StepBlock` (1 kHz streams), `PlanRecord`s, `ThetaRecord`s, `EventRecord`s, the ``session``
-Metadata and the ``config.json`` attachment, from which `phri dataset repair` regenerates the
-Parquet tables. The four 1 kHz streams are decoded with the writer's own fixed layouts
-(`phri_data.schema.cdr`): every payload must match the layout's template byte for byte outside
-the number slots, so the decoded float64 values are exactly the ones written. Low-rate messages
-(Path, JointTrajectory, Float64MultiArray, String) go through `CdrReader`, a bounds-checked
-little-endian CDR reader. Any mismatch raises `DatasetError` naming the file, topic and message.
+`decode_session` reads a complete session file (docs/format.md) with `scan.scan_mcap` (the one
+record walk, on its fast path) and returns its `StepBlock` (1 kHz streams), `PlanRecord`s,
+`ThetaRecord`s, `EventRecord`s, the ``session`` Metadata and the ``config.json`` attachment, from
+which `phri dataset repair` regenerates the Parquet tables. The four 1 kHz streams are decoded
+with the writer's own fixed layouts (`phri_data.schema.cdr`): every payload must match the
+layout's template byte for byte outside the number slots, so the decoded float64 values are
+exactly the ones written. Low-rate messages (Path, JointTrajectory, Float64MultiArray, String) go
+through `CdrReader`, a bounds-checked little-endian CDR reader. Any mismatch raises
+`DatasetError` naming the file, topic and message.
 
 Time: ``t_ns`` is int64 ns of session time (Time stamps: sec * 1e9 + nanosec). A plan's θ is the
 last /learner/theta message at or before the plan's time (the recorder publishes θ right after
@@ -22,10 +23,9 @@ import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 import numpy as np
-from mcap.records import Attachment, Channel, Message, Metadata
 
 from phri_data.errors import DatasetError
 from phri_data.schema import cdr
@@ -37,9 +37,21 @@ from phri_data.schema.records import (
     ThetaRecord,
 )
 from phri_data.schema.topics import PLAN_TOPICS
-from phri_data.store.mcapfile.recovery import scan_mcap
+from phri_data.store.mcapfile.scan import scan_mcap
 
 NS_PER_S = 1_000_000_000
+Message = tuple[int, bytes]
+"""One message of a topic: (log time ns, CDR payload)."""
+_TOPICS: Final = (
+    "/joint_states",
+    "/ee_pose",
+    "/human/wrench",
+    "/human/joint_torque",
+    "/learner/theta",
+    "/events",
+    *(topic for pair in PLAN_TOPICS.values() for topic in pair),
+)
+"""The topics a session is decoded from (the others are not kept by the scan)."""
 
 
 class CdrReader:
@@ -116,29 +128,18 @@ class DecodedSession:
 def decode_session(path: str | os.PathLike[str]) -> DecodedSession:
     """Decode the session MCAP at ``path`` (must be intact: no truncation, no bad chunk)."""
     p = Path(path)
-    try:
-        data = p.read_bytes()
-    except OSError as err:
-        raise DatasetError(f"{p}: cannot read: {err}") from err
-    scan = scan_mcap(data, str(p))
-    if scan.problems or not scan.reached_end:
-        problem = scan.problems[0] if scan.problems else "no DataEnd record"
+    scan = scan_mcap(p, _TOPICS)
+    if scan.problems or scan.damaged_chunks or not scan.complete:
+        problem = (scan.problems or [scan.stop_reason or "a damaged chunk"])[0]
         raise DatasetError(f"{p}: cannot decode a damaged MCAP ({problem})")
-    topics = {cid: ch.topic for cid, ch in scan.channels.items() if isinstance(ch, Channel)}
-    by_topic: dict[str, list[Message]] = {}
-    metadata: dict[str, str] = {}
-    config: dict[str, Any] | None = None
-    for item in scan.items:
-        if isinstance(item, Message):
-            by_topic.setdefault(topics.get(item.channel_id, ""), []).append(item)
-        elif isinstance(item, Metadata) and item.name == "session":
-            metadata = dict(item.metadata)
-        elif isinstance(item, Attachment) and item.name == "config.json":
-            config = _json_object(item.data, f"{p}: attachment config.json")
+    by_topic = scan.messages
+    metadata = dict(scan.metadata.get("session", {}))
     if not metadata:
         raise DatasetError(f"{p}: no 'session' Metadata record")
-    if config is None:
+    configs = [a for a in scan.attachments if a.name == "config.json"]
+    if not configs:
         raise DatasetError(f"{p}: no config.json attachment")
+    config = _json_object(configs[-1].data, f"{p}: attachment config.json")
     thetas = tuple(_theta(m, f"{p}: /learner/theta") for m in by_topic.get("/learner/theta", []))
     return DecodedSession(
         path=p,
@@ -158,7 +159,7 @@ def _steps(by_topic: dict[str, list[Message]], where: str) -> StepBlock:
     joints = by_topic.get("/joint_states", [])
     if not joints:
         raise DatasetError(f"{where}: no /joint_states messages")
-    head = CdrReader(joints[0].data, f"{where}: /joint_states")
+    head = CdrReader(joints[0][1], f"{where}: /joint_states")
     head.time_ns()
     frame = head.string()
     names = [head.string() for _ in range(head.count(5))]
@@ -171,7 +172,7 @@ def _steps(by_topic: dict[str, list[Message]], where: str) -> StepBlock:
         "/human/joint_torque": cdr.joint_state_layout(names, fields=("effort",), frame_id=frame),
     }
     values = {
-        topic: decode_fixed(layout, [m.data for m in by_topic.get(topic, [])], f"{where}: {topic}")
+        topic: decode_fixed(layout, [m[1] for m in by_topic.get(topic, [])], f"{where}: {topic}")
         for topic, layout in streams.items()
     }
     t_ns = values["/joint_states"]["stamp"]
@@ -198,7 +199,7 @@ def _frame(by_topic: dict[str, list[Message]], topic: str, where: str) -> str:
     messages = by_topic.get(topic, [])
     if not messages:
         raise DatasetError(f"{where}: no {topic} messages")
-    reader = CdrReader(messages[0].data, f"{where}: {topic}")
+    reader = CdrReader(messages[0][1], f"{where}: {topic}")
     reader.time_ns()
     return reader.string()
 
@@ -225,25 +226,25 @@ def decode_fixed(
 def _plans(
     by_topic: dict[str, list[Message]], thetas: Sequence[ThetaRecord], where: str
 ) -> tuple[PlanRecord, ...]:
-    found: list[tuple[int, int, PlanRecord]] = []
+    found: list[tuple[int, PlanRecord]] = []
     theta_t = np.array([th.t_ns for th in thetas], dtype=np.int64)
     for kind, (path_topic, traj_topic) in PLAN_TOPICS.items():
         paths, trajs = by_topic.get(path_topic, []), by_topic.get(traj_topic, [])
         if len(paths) != len(trajs):
             raise DatasetError(f"{where}: {len(paths)} {path_topic} but {len(trajs)} {traj_topic}")
         for path_msg, traj_msg in zip(paths, trajs, strict=True):
-            t = int(path_msg.log_time)
-            stamps, xyz = _path(path_msg.data, f"{where}: {path_topic}")
-            offsets, waypoints = _trajectory(traj_msg.data, f"{where}: {traj_topic}")
-            if traj_msg.log_time != t or not np.array_equal(offsets + t, stamps):
+            t = int(path_msg[0])
+            stamps, xyz = _path(path_msg[1], f"{where}: {path_topic}")
+            offsets, waypoints = _trajectory(traj_msg[1], f"{where}: {traj_topic}")
+            if traj_msg[0] != t or not np.array_equal(offsets + t, stamps):
                 raise DatasetError(f"{where}: {traj_topic} at t_ns={t} does not match {path_topic}")
             k = int(np.searchsorted(theta_t, t, side="right")) - 1
             theta = thetas[k].theta if k >= 0 else np.zeros(0)
             rec = PlanRecord(t, kind, waypoints, stamps, xyz, np.array(theta, dtype=np.float64))
-            found.append((int(path_msg.sequence), 0 if kind == "deformed" else 1, rec))
+            found.append((0 if kind == "deformed" else 1, rec))
     # the recorder writes, at one time, the deformation before the plan made from it
-    found.sort(key=lambda item: (item[2].t_ns, item[1]))
-    return tuple(rec for _, _, rec in found)
+    found.sort(key=lambda item: (item[1].t_ns, item[0]))
+    return tuple(rec for _, rec in found)
 
 
 def _path(data: bytes, where: str) -> tuple[np.ndarray, np.ndarray]:
@@ -281,20 +282,21 @@ def _trajectory(data: bytes, where: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _theta(msg: Message, where: str) -> ThetaRecord:
-    r = CdrReader(msg.data, where)
+    r = CdrReader(msg[1], where)
     for _ in range(r.count(12)):  # dimensions: label, size, stride
         r.string()
         r.u32()
         r.u32()
     r.u32()  # data_offset
-    return ThetaRecord(int(msg.log_time), r.f64_seq())
+    return ThetaRecord(int(msg[0]), r.f64_seq())
 
 
 def _event(msg: Message, where: str) -> EventRecord:
-    r = CdrReader(msg.data, where)
-    obj = _json_object(r.string().encode(), f"{where} at t_ns={msg.log_time}")
+    t_msg, payload = msg
+    r = CdrReader(payload, where)
+    obj = _json_object(r.string().encode(), f"{where} at t_ns={t_msg}")
     kind, t_ns = obj.pop("kind", None), obj.pop("t_ns", None)
-    if kind not in EVENT_KINDS or not isinstance(t_ns, int) or t_ns != msg.log_time:
+    if kind not in EVENT_KINDS or not isinstance(t_ns, int) or t_ns != t_msg:
         raise DatasetError(f"{where}: event {kind!r} at t_ns={t_ns!r} is malformed")
     return EventRecord(t_ns, str(kind), obj)
 

@@ -1,21 +1,25 @@
 """Fault-tolerant access to MCAP records in an in-memory buffer (``bytes`` or an ``mmap``).
 
-The shared layer below `check` (verify), `recovery` (repair, the viewer) and
-`decode` (regenerating tables). Records are parsed with the ``mcap`` library's own record
-classes; what this module adds is bounds checking and error containment for untrusted bytes:
+The record-level layer below `walk` (the one walk over a file's records) and the users of both,
+`scan` (the viewer), `check` (verify), `recovery` (repair) and `decode` (regenerating tables).
+Records are parsed with ``struct`` where speed matters and with the ``mcap`` library's own
+record classes elsewhere; what this module adds is bounds checking and error containment for
+untrusted bytes:
 
 * `guard` turns every decoding failure (a truncated record, a bad length or UTF-8 string, corrupt
   zstd data, a CRC mismatch) into a `DatasetError` naming the file and byte offset, so callers
   only ever see `PhriDataError`;
-* `chunk_data` decompresses a Chunk record and checks its CRC-32, refusing sizes above
-  `MAX_CHUNK_BYTES` before allocating anything;
+* `decompress` / `chunk_data` decompress a Chunk's records ("", zstd, lz4) and check their CRC-32,
+  refusing sizes above `MAX_CHUNK_BYTES` before allocating anything;
 * `chunk_records` walks the records inside a decompressed chunk without building one Python
   object per message (offsets only), which keeps `phri dataset verify` near disk speed;
 * `next_chunk_start` finds the next plausible zstd Chunk record after damage (resynchronises a
-  sequential scan whose record lengths can no longer be trusted).
+  sequential walk whose record lengths can no longer be trusted).
 
 Offsets are bytes from the start of the file; a record at ``offset`` has its 1-byte opcode there,
-its u64 body length at ``offset + 1`` and its body at ``offset + 9`` (MCAP spec v0).
+its u64 body length at ``offset + 1`` and its body at ``offset + 9`` (MCAP spec v0). A record may
+be longer than its fields (MCAP lets writers pad records for forward compatibility): parsers read
+the fields they know and ignore the rest.
 """
 
 from __future__ import annotations
@@ -44,6 +48,8 @@ from mcap.records import (
     MessageIndex,
     Metadata,
     Schema,
+    Statistics,
+    SummaryOffset,
 )
 
 from phri_data.errors import DatasetError
@@ -84,11 +90,14 @@ _READERS: Final[dict[int, Callable[[ReadDataStream], McapRecord]]] = {
     Opcode.CHUNK: Chunk.read,
     Opcode.MESSAGE_INDEX: MessageIndex.read,
     Opcode.FOOTER: Footer.read,
+    Opcode.STATISTICS: Statistics.read,
+    Opcode.SUMMARY_OFFSET: SummaryOffset.read,
 }
 
-
-class TruncatedRecordError(DatasetError):
-    """A record that runs past the end of the buffer (a cut-off file, or a corrupt length)."""
+Inner = tuple[int, int, int]
+"""A record inside a decompressed chunk: (opcode, body offset, end offset) in the chunk."""
+CHUNK_HEAD: Final = struct.Struct("<QQQI")
+"""Chunk body head: message start time, message end time, uncompressed size, uncompressed CRC."""
 
 
 @contextmanager
@@ -186,53 +195,50 @@ def parse_as(buf: Buffer, span: Span, where: str, cls: type[R]) -> R:
     return record
 
 
-def read_chunk(buf: Buffer, offset: int, where: str) -> tuple[Chunk, int]:
-    """The Chunk record at ``offset`` and the offset just after it, trusting the chunk's own
-    field lengths rather than the record length (so a flipped bit in the record length does not
-    lose the chunk: its CRC still vouches for the data). TruncatedRecordError if the chunk runs past
-    the end of ``buf``; DatasetError if it is not a Chunk or does not parse."""
-    if offset + HEAD.size > len(buf) or buf[offset] != Opcode.CHUNK:
-        raise DatasetError(f"{where}: no chunk record at byte {offset}")
-    body = offset + HEAD.size
-    end = len(buf) + 1
-    if body + 32 <= len(buf):  # start, end, size (u64 each), crc, compression length (u32)
-        (name_len,) = struct.unpack_from("<I", buf, body + 28)
-        if body + 32 + name_len + 8 <= len(buf):
-            (data_len,) = struct.unpack_from("<Q", buf, body + 32 + name_len)
-            end = body + 32 + name_len + 8 + data_len
-    if end > len(buf):
-        raise TruncatedRecordError(f"{where}: chunk at byte {offset} runs past the end")
-    stream = ReadDataStream(io.BufferedReader(BufferStream(memoryview(buf)[body:end])))
-    with guard(f"{where}: chunk at byte {offset}"):
-        chunk = Chunk.read(stream)
-    return chunk, end
-
-
 def chunk_data(chunk: Chunk, where: str) -> bytes:
-    """The uncompressed records of a Chunk, CRC-32 checked (when the chunk has one).
+    """The uncompressed records of a parsed Chunk record, CRC-32 checked (`decompress`)."""
+    return decompress(
+        chunk.compression, chunk.data, chunk.uncompressed_size, chunk.uncompressed_crc, where
+    )
+
+
+def decompress(
+    compression: str,
+    payload: bytes | memoryview,
+    size: int,
+    crc: int,
+    where: str,
+    zstd: zstandard.ZstdDecompressor | None = None,
+) -> bytes:
+    """A Chunk's uncompressed records from its ``compression`` ("", "zstd" or "lz4"),
+    compressed ``payload``, ``size`` (uncompressed_size) and ``crc`` (uncompressed_crc, 0: none);
+    ``zstd``: a decompressor to reuse (one per thread).
 
     Raises DatasetError for an unsupported compression, a size above `MAX_CHUNK_BYTES`,
     corrupt compressed data, a size that differs from the record's, or a CRC mismatch.
     """
-    if chunk.uncompressed_size > MAX_CHUNK_BYTES:
-        raise DatasetError(f"{where}: chunk claims {chunk.uncompressed_size} bytes (corrupt?)")
-    if chunk.compression == "zstd":
+    if size > MAX_CHUNK_BYTES:
+        raise DatasetError(f"{where}: chunk claims {size} bytes (corrupt?)")
+    if compression == "zstd":
         with guard(f"{where}: zstd"):
-            declared = zstandard.frame_content_size(chunk.data)
+            declared = zstandard.frame_content_size(payload)
             if declared > MAX_CHUNK_BYTES:
                 raise DatasetError(f"{where}: zstd frame claims {declared} bytes (corrupt?)")
-            data = zstandard.ZstdDecompressor().decompress(
-                chunk.data, max_output_size=chunk.uncompressed_size
-            )
-    elif chunk.compression == "":
-        data = bytes(chunk.data)
+            data = (zstd or zstandard.ZstdDecompressor()).decompress(payload, max_output_size=size)
+    elif compression == "":
+        data = bytes(payload)
+    elif compression == "lz4":
+        import lz4.frame  # type: ignore[import-untyped]  # a dependency of mcap
+
+        try:
+            data = bytes(lz4.frame.decompress(bytes(payload)))
+        except RuntimeError as err:  # lz4's error for corrupt frames
+            raise DatasetError(f"{where}: lz4: {err}") from err
     else:
-        raise DatasetError(f"{where}: unsupported chunk compression {chunk.compression!r}")
-    if len(data) != chunk.uncompressed_size:
-        raise DatasetError(
-            f"{where}: chunk holds {len(data)} bytes, its record says {chunk.uncompressed_size}"
-        )
-    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
+        raise DatasetError(f"{where}: unsupported chunk compression {compression!r}")
+    if len(data) != size:
+        raise DatasetError(f"{where}: chunk holds {len(data)} bytes, its record says {size}")
+    if crc and zlib.crc32(data) != crc:
         raise DatasetError(f"{where}: chunk CRC mismatch (data corrupted)")
     return data
 
@@ -255,72 +261,62 @@ def partial_chunk_data(buf: Buffer, offset: int) -> bytes:
         return b""
 
 
-@dataclass(frozen=True)
-class Inner:
-    """A record inside a decompressed chunk: opcode, body offset and body length in the chunk."""
-
-    opcode: int
-    body: int
-    length: int
-
-
 def chunk_records(data: bytes, where: str, strict: bool = True) -> Iterator[Inner]:
-    """Every record inside decompressed chunk ``data``, in order.
+    """Every record inside decompressed chunk ``data``, in order, as (opcode, body, end).
 
     ``strict``: a record running past the end raises DatasetError; otherwise the walk stops there
     (for the readable prefix of a partial chunk).
     """
-    pos, n = 0, len(data)
+    pos, n, unpack = 0, len(data), HEAD.unpack_from
     while pos < n:
-        if pos + HEAD.size > n:
+        if pos + 9 > n:
             if strict:
                 raise DatasetError(f"{where}: chunk ends inside a record head at byte {pos}")
             return
-        opcode, length = HEAD.unpack_from(data, pos)
-        end = pos + HEAD.size + length
+        opcode, length = unpack(data, pos)
+        end = pos + 9 + length
         if end > n:
             if strict:
                 raise DatasetError(f"{where}: record at chunk byte {pos} runs past the chunk")
             return
-        yield Inner(opcode, pos + HEAD.size, length)
+        yield opcode, pos + 9, end
         pos = end
 
 
-def message_at(data: Buffer, rec: Inner, where: str) -> tuple[int, int, int, int, bytes]:
-    """(channel id, sequence, log time, publish time, payload) of a Message record."""
-    if rec.length < MESSAGE_FIELDS.size:
-        raise DatasetError(f"{where}: message record of {rec.length} bytes is too short")
-    channel, seq, log_time, pub_time = MESSAGE_FIELDS.unpack_from(data, rec.body)
-    payload = bytes(data[rec.body + MESSAGE_FIELDS.size : rec.body + rec.length])
-    return channel, seq, log_time, pub_time, payload
+def message_at(data: Buffer, body: int, end: int, where: str) -> Message:
+    """The Message record whose body spans ``data[body:end]``."""
+    if end - body < MESSAGE_FIELDS.size:
+        raise DatasetError(f"{where}: message record of {end - body} bytes is too short")
+    channel, seq, log_time, pub_time = MESSAGE_FIELDS.unpack_from(data, body)
+    return Message(
+        channel_id=channel,
+        sequence=seq,
+        log_time=log_time,
+        publish_time=pub_time,
+        data=bytes(data[body + MESSAGE_FIELDS.size : end]),
+    )
 
 
 def inner_record(data: bytes, rec: Inner, where: str) -> McapRecord:
     """A Schema or Channel record stored inside a chunk, parsed by the mcap library."""
-    span = Span(rec.opcode, rec.body - HEAD.size, rec.length)
-    parsed = parse_record(data, span, where)
+    opcode, body, end = rec
+    parsed = parse_record(data, Span(opcode, body - HEAD.size, end - body), where)
     if parsed is None:
-        raise DatasetError(f"{where}: unexpected record opcode {rec.opcode:#x} in a chunk")
+        raise DatasetError(f"{where}: unexpected record opcode {opcode:#x} in a chunk")
     return parsed
 
 
-def as_message(fields: tuple[int, int, int, int, bytes]) -> Message:
-    """A `mcap.records.Message` from `message_at`'s tuple."""
-    channel, seq, log_time, pub_time, payload = fields
-    return Message(
-        channel_id=channel, sequence=seq, log_time=log_time, publish_time=pub_time, data=payload
-    )
-
-
-def next_chunk_start(buf: Buffer, after: int) -> int | None:
-    """Offset of the next plausible zstd Chunk record starting after byte ``after``, or None."""
+def next_chunk_start(buf: Buffer, after: int, limit: int | None = None) -> int | None:
+    """Offset of the next plausible zstd Chunk record starting after byte ``after`` (and before
+    ``limit``, default the end of ``buf``), or None."""
     data = buf if isinstance(buf, bytes | bytearray | mmap.mmap) else bytes(buf)
+    stop = len(data) if limit is None else limit
     search_from = after + 1 + _SIGNATURE_OFFSET
     while True:
         hit = data.find(_CHUNK_SIGNATURE, search_from)
-        if hit < 0:
-            return None
         start = hit - _SIGNATURE_OFFSET
+        if hit < 0 or start >= stop:
+            return None
         if start > after and data[start] == Opcode.CHUNK:
             return start
         search_from = hit + 1

@@ -1,8 +1,9 @@
 """Rebuild a damaged MCAP (a crashed recording, a flipped bit) into a valid, indexed file.
 
-``recover_mcap(src, dst)`` scans ``src`` record by record from the start, as a crashed writer
-left it, and writes every message it can still read into ``dst`` with the ``mcap`` library's
-`Writer` (zstd chunks of 1 MiB, chunk and message indexes, statistics, summary, footer):
+``recover_mcap(src, dst)`` reads ``src`` record by record from the start, as a crashed writer
+left it (the one record walk, `walk.Walk`), and writes every message it can still read into
+``dst`` with the ``mcap`` library's `Writer` (zstd chunks of 1 MiB, chunk and message indexes,
+statistics, summary, footer):
 
 * Header, Schemas, Channels, Metadata and Attachments are kept (Schemas and Channels also when
   they sit inside chunks); Schema and Channel ids are renumbered 1, 2, ... in order of first
@@ -29,7 +30,7 @@ from __future__ import annotations
 
 import mmap
 import os
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -51,21 +52,15 @@ from phri_data.store.atomic import atomic_path
 from phri_data.store.mcapfile.records import (
     MAGIC,
     Buffer,
-    Inner,
     Span,
-    TruncatedRecordError,
-    as_message,
-    chunk_data,
     chunk_records,
     inner_record,
     message_at,
-    next_chunk_start,
     parse_as,
     parse_record,
     partial_chunk_data,
-    read_chunk,
-    span_at,
 )
+from phri_data.store.mcapfile.walk import Record, Walk
 
 RECOVERY_METADATA = "mcap_recovery"
 """Name of the Metadata record that `recover_mcap` adds to the files it writes."""
@@ -133,7 +128,7 @@ def recover_mcap(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> Re
             if size == 0:
                 raise DatasetError(f"{source}: empty file (0 bytes), nothing to recover")
             with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as buf:
-                scan = scan_mcap(buf, str(source))
+                scan = _salvage(buf, str(source))
     except OSError as err:
         raise DatasetError(f"{source}: cannot read: {err}") from err
     if scan.header is None:
@@ -154,79 +149,45 @@ def recover_mcap(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> Re
     )
 
 
-def scan_mcap(buf: Buffer, where: str) -> _Scan:
+def _salvage(buf: Buffer, where: str) -> _Scan:
     """Read every record that can be read from the MCAP in ``buf`` (raises only DatasetError)."""
     scan = _Scan()
     if len(buf) < len(MAGIC) or bytes(buf[: len(MAGIC)]) != MAGIC:
         raise DatasetError(f"{where}: not an MCAP file (no magic at the start)")
-    pos = len(MAGIC)
-    while pos < len(buf):
-        if buf[pos] == Opcode.CHUNK:
-            pos = _take_chunk(buf, pos, where, scan)
-            if pos < 0:
-                break
-            continue
-        span = span_at(buf, pos)
-        if span is None:  # runs past the end: a cut-off tail, or a corrupt length field
-            resync = next_chunk_start(buf, pos)
-            if resync is None:
-                scan.problems.append(f"truncated at byte {len(buf)} inside the record at {pos}")
-                break
-            scan.problems.append(f"record at byte {pos} has a corrupt length; skipped")
-            pos = resync
+    walk = Walk(buf, where)
+    for rec in walk:
+        if rec.opcode == Opcode.CHUNK:
+            found = walk.open_chunk(rec, lambda data, label: _chunk_items(data, label, True))
+            if found is not None:
+                for record in found:
+                    _keep(record, scan)
+                scan.chunks_ok += 1
+                scan.bytes_read = rec.end
             continue
         try:
-            done = _take(buf, span, where, scan)
+            done = _take(buf, rec, where, scan)
         except DatasetError as err:
-            scan.problems.append(str(err).removeprefix(f"{where}: "))
-            resync = next_chunk_start(buf, pos)
-            if resync is None:
-                break
-            pos = resync
+            walk.record_failed(rec, str(err).removeprefix(f"{where}: "))
             continue
-        scan.bytes_read = span.end
+        scan.bytes_read = rec.end
         if done:
             scan.reached_end = True
             break
-        pos = span.end
+    scan.chunks_bad = walk.chunks_lost
+    scan.problems = [d.problem for d in walk.damage]
+    if walk.cut is not None:
+        _tail(buf, walk.cut, where, scan)
     if not scan.reached_end and not scan.problems:
         scan.problems.append(f"ends after byte {len(buf)} without DataEnd or summary")
     return scan
 
 
-def _take_chunk(buf: Buffer, pos: int, where: str, scan: _Scan) -> int:
-    """Use the chunk at ``pos``; returns where the scan goes on (-1: stop)."""
-    label = f"{where}: chunk at byte {pos}"
-    try:
-        chunk, end = read_chunk(buf, pos, where)
-        found = list(_chunk_items(chunk_data(chunk, label), label, True))
-    except TruncatedRecordError:
-        if next_chunk_start(buf, pos) is None:
-            _tail(buf, pos, where, scan)
-            return -1
-        found, end = [], -1
-    except DatasetError as err:
-        found, end = [], -1
-        scan.problems.append(str(err).removeprefix(f"{where}: "))
-    if end < 0:
-        scan.chunks_bad += 1
-        resync = next_chunk_start(buf, pos)
-        return -1 if resync is None else resync
-    declared = span_at(buf, pos)
-    if declared is None or declared.end != end:
-        scan.problems.append(f"chunk at byte {pos}: corrupt record length (chunk kept)")
-    for record in found:
-        _keep(record, scan)
-    scan.chunks_ok += 1
-    scan.bytes_read = end
-    return end
-
-
-def _take(buf: Buffer, span: Span, where: str, scan: _Scan) -> bool:
+def _take(buf: Buffer, rec: Record, where: str, scan: _Scan) -> bool:
     """Use one top-level record; True when the data section has ended."""
-    op = span.opcode
+    op = rec.opcode
     if op in (Opcode.DATA_END, Opcode.FOOTER):
         return True
+    span = Span(op, rec.offset, rec.end - rec.body)
     if op == Opcode.HEADER:
         scan.header = parse_as(buf, span, where, Header)
     elif op in (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.METADATA, Opcode.ATTACHMENT):
@@ -234,9 +195,9 @@ def _take(buf: Buffer, span: Span, where: str, scan: _Scan) -> bool:
         if record is not None:
             _keep(record, scan)
     elif op == Opcode.MESSAGE:
-        scan.items.append(as_message(message_at(buf, Inner(op, span.body, span.length), where)))
+        scan.items.append(message_at(buf, rec.body, rec.end, where))
     elif op not in _INDEX_OPCODES:
-        raise DatasetError(f"{where}: unknown record opcode {op:#x} at byte {span.offset}")
+        raise DatasetError(f"{where}: unknown record opcode {op:#x} at byte {rec.offset}")
     return False
 
 
@@ -252,12 +213,15 @@ _INDEX_OPCODES = frozenset(
 )
 
 
-def _chunk_items(data: bytes, where: str, strict: bool) -> Iterator[McapRecord]:
+def _chunk_items(data: bytes, where: str, strict: bool) -> list[McapRecord]:
+    """The Messages, Schemas and Channels inside decompressed chunk ``data``, in order."""
+    out: list[McapRecord] = []
     for rec in chunk_records(data, where, strict=strict):
-        if rec.opcode == Opcode.MESSAGE:
-            yield as_message(message_at(data, rec, where))
-        elif rec.opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
-            yield inner_record(data, rec, where)
+        if rec[0] == Opcode.MESSAGE:
+            out.append(message_at(data, rec[1], rec[2], where))
+        elif rec[0] in (Opcode.SCHEMA, Opcode.CHANNEL):
+            out.append(inner_record(data, rec, where))
+    return out
 
 
 def _keep(record: McapRecord, scan: _Scan) -> None:
@@ -271,10 +235,13 @@ def _keep(record: McapRecord, scan: _Scan) -> None:
 
 def _tail(buf: Buffer, pos: int, where: str, scan: _Scan) -> None:
     """The record at ``pos`` runs past the end: keep the readable prefix of a cut-off chunk."""
+    if buf[pos] != Opcode.CHUNK:
+        scan.problems.append(f"truncated at byte {len(buf)} inside the record at {pos}")
+        return
     scan.problems.append(f"truncated at byte {len(buf)} inside the chunk at byte {pos}")
     data = partial_chunk_data(buf, pos)
     try:
-        found = list(_chunk_items(data, f"{where}: cut-off chunk at byte {pos}", False))
+        found = _chunk_items(data, f"{where}: cut-off chunk at byte {pos}", False)
     except DatasetError:
         return
     messages = [r for r in found if isinstance(r, Message)]
