@@ -36,3 +36,16 @@ LEARNER_SUMMARIES["gp-q"] = (
 LEARNER_SUMMARIES["hierarchical"] = (
     "DMP motion policy optimised by PoWER on the task model, gp-q acting around it"
 )
+
+# iLQR-MPC guidance (issue 14): appended.
+from phri_data.learners.rl.mpc_gp_q import MPCGPQLearner, MPCLearner  # noqa: E402
+
+LEARNERS.register("mpc", MPCLearner)
+LEARNERS.register("mpc-gp-q", MPCGPQLearner)
+LEARNER_SUMMARIES["mpc"] = (
+    "receding-horizon iLQR (crocoddyl) on the virtual impedance model alone: a_r = g(t) - a_h"
+)
+LEARNER_SUMMARIES["mpc-gp-q"] = (
+    "gp-q guided by the iLQR-MPC: actions bounded around g(t) - a_h, reward shaped by the "
+    "human force along g, pre-trained on the task model"
+)
