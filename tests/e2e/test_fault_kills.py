@@ -61,15 +61,16 @@ class Reference:
     trace: tuple[tuple[str, str], ...]
 
     def occurrences(self, stage: Stage) -> list[int]:
-        """The n of ``PHRI_FAULT=<stage>:<n>`` to kill at: the first and the last occurrence,
-        and the last one on another file than the last (record: the tables of the last commit,
-        newer than its manifest); every occurrence with ``PHRI_FAULT_TESTS=all``."""
+        """The n of ``PHRI_FAULT=<stage>:<n>`` to kill at: the last occurrence and the last one
+        on another file than the last (record: the tables of the last commit, newer than its
+        manifest; merge/split: a file before the last), where the most is at stake; every
+        occurrence with ``PHRI_FAULT_TESTS=all`` (the first ones too, slower)."""
         paths = [p for s, p in self.trace if s == stage]
         assert paths, f"the reference run never reached {stage}"
         if os.environ.get("PHRI_FAULT_TESTS") == "all":
             return list(range(1, len(paths) + 1))
         other = [i for i, p in enumerate(paths, 1) if p != paths[-1]]
-        return sorted({1, len(paths), *other[-1:]})
+        return sorted({len(paths), *other[-1:]})
 
 
 def _phri(*args: str | Path, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
