@@ -26,6 +26,8 @@ Example:
   phri record --task cup --learner none --arm impedance --sessions 10 --out runs/cup-stiff
 
   phri record --task cup --learner map --human-params runs/cal/human_params.json --out runs/cup
+
+  phri record --task tabletop --learner mcts --learner-param feedback_probability=1 --out runs/tt
 """
 
 

@@ -49,3 +49,12 @@ LEARNER_SUMMARIES["mpc-gp-q"] = (
     "gp-q guided by the iLQR-MPC: actions bounded around g(t) - a_h, reward shaped by the "
     "human force along g, pre-trained on the task model"
 )
+
+# Option-level MCTS with human advice (issue 14): appended.
+from phri_data.learners.options import MCTSLearner  # noqa: E402
+
+LEARNERS.register("mcts", MCTSLearner)
+LEARNER_SUMMARIES["mcts"] = (
+    "option-level MCTS with UCB1 over episodes (sequential tasks); a simulated person's advice "
+    "taken with feedback_probability"
+)

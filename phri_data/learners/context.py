@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from phri_data.learners.base import LearnerContext
+from phri_data.learners.options.context import sequential_context
 from phri_data.learners.profiles import DEFAULT_PROFILE, HOLD_S, PROFILES, SessionLog
 from phri_data.robot.kinematics import ArmKinematics
 from phri_data.tasks import Task
@@ -18,5 +19,9 @@ def build_learner_context(
 ) -> LearnerContext:
     """The context of `task` under the learner profile named `profile` (`PROFILES`: ``dense``,
     ``corl2017``, ``hri2018``; an unknown name is a RegistryError listing the valid ones).
-    log: a replayed session's robot log, for a profile that replays it."""
-    return PROFILES.get(profile).build(task, kinematics, log)
+    log: a replayed session's robot log, for a profile that replays it. A sequential task
+    plans option sequences whatever the profile (`phri_data.learners.options.context`)."""
+    chosen = PROFILES.get(profile)
+    if task.kind == "sequential":
+        return sequential_context(task, kinematics, profile)
+    return chosen.build(task, kinematics, log)

@@ -48,6 +48,7 @@ from phri_data.recorders.mcap_chunks import (
     summary_section,
 )
 from phri_data.schema import cdr, topics
+from phri_data.schema.advice import AdviceRecord
 from phri_data.schema.records import (
     EventRecord,
     HandBlock,
@@ -256,6 +257,10 @@ class SessionMcapWriter:
     def write_event(self, rec: EventRecord) -> None:
         """/events: compact JSON ``{"kind", "t_ns", **detail}`` with sorted keys."""
         self._add_all([topics.event_message(rec)])
+
+    def write_advice(self, rec: AdviceRecord) -> None:
+        """/human/advice: an option learner's advice as compact JSON with sorted keys."""
+        self._add_all([topics.advice_message(rec)])
 
     # ------------------------------------------------------------------ internals
 

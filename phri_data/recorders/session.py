@@ -27,6 +27,7 @@ from mujoco import rollout
 
 from phri_data.faults import NO_FAULTS, Faults
 from phri_data.learners.observations import interaction_sample
+from phri_data.learners.options import pending_advice
 from phri_data.recorders.config import SessionConfig
 from phri_data.recorders.setup import SessionSetup, build_session
 from phri_data.recorders.sink import NullSink, SessionSink
@@ -168,6 +169,8 @@ class _Loop:
         theta_before = None if learner.theta_ is None else learner.theta_.copy()
         learner.observe(obs)
         learner.act(obs)  # RL learners choose their action here; plan-followers return None
+        for advice in pending_advice(learner, t_s):  # an option learner's adviser
+            writer.write_advice(advice)
         t_ns = round(t_s * NS_PER_S)
         self.trace.record_sample(writer, obs, t_ns, theta_before)
         if learner.plan_version_ != version:

@@ -22,6 +22,7 @@ import phri_data
 from phri_data.errors import ConfigError, RecorderError
 from phri_data.faults import NO_FAULTS, Faults
 from phri_data.humans import HUMANS, HandMotion, HandPredictor, HumanModel, in_contact
+from phri_data.humans.adviser import HandsOff
 from phri_data.humans.params import sample_participant
 from phri_data.humans.path import PreferredPath
 from phri_data.learners import Learner, LearnerContext
@@ -154,6 +155,8 @@ def build_session(config: SessionConfig) -> SessionSetup:
     if config.vary_participants:
         params = sample_participant(human.params, human_rng)
         human = HUMANS.get(config.human)(**params.to_dict())
+    if task.kind == "sequential":  # the person advises the option learner, hands off
+        human = HandsOff(human)
     kinematics = ArmKinematics()
     context = build_learner_context(task, kinematics, config.profile)
     optimal = context.plan(np.asarray(task.theta_star, dtype=np.float64), None, 0.0)
@@ -196,7 +199,10 @@ def human_preferred_path(
 ) -> PreferredPath:
     """What the simulated human wants: the θ*-optimal path (objective tasks), or for
     collaborative tasks the hand trajectory it leads with (`task.hand_reference`), at the
-    start orientation of the EE."""
+    start orientation of the EE; for sequential tasks the EE path of the θ*-optimal option
+    sequence (`phri_data.learners.options.context`)."""
+    if task.kind == "sequential":
+        return preferred_path(kinematics, optimal)
     if task.kind != "collaborative":
         cost = PoseCost(tuple(task.feature_names), tuple(map(float, task.theta_star)))
         return preferred_path(kinematics, optimal, cost)

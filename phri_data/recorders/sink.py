@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
+from phri_data.schema.advice import AdviceRecord
 from phri_data.schema.records import EventRecord, HandBlock, PlanRecord, StepBlock, ThetaRecord
 
 
@@ -19,6 +20,8 @@ class SessionSink(Protocol):
     def write_theta(self, rec: ThetaRecord) -> None: ...
 
     def write_event(self, rec: EventRecord) -> None: ...
+
+    def write_advice(self, rec: AdviceRecord) -> None: ...
 
     def flush(self) -> None: ...
 
@@ -39,6 +42,9 @@ class NullSink:
         return None
 
     def write_event(self, rec: EventRecord) -> None:
+        return None
+
+    def write_advice(self, rec: AdviceRecord) -> None:
         return None
 
     def flush(self) -> None:

@@ -22,6 +22,7 @@ import numpy as np
 
 from phri_data.errors import SchemaError
 from phri_data.schema import cdr, cdr_generic, records
+from phri_data.schema.advice import AdviceRecord, advice_json
 from phri_data.schema.records import EventRecord, HandBlock, PlanRecord, ThetaRecord
 from phri_data.schema.ros2_types import SCHEMAS
 
@@ -133,8 +134,18 @@ TOPICS: Final[tuple[Topic, ...]] = (
         "on event",
         'EventRecord as compact JSON {"kind", "t_ns", **detail} with sorted keys',
     ),
+    Topic(
+        "/human/advice",
+        "std_msgs/msg/String",
+        "on advice",
+        "AdviceRecord (an option learner's advice) as compact JSON with sorted keys",
+    ),
 )
 """Every channel of a session MCAP, in channel-id order (ids 1, 2, ...)."""
+
+OPTIONAL_TOPICS: Final = frozenset({"/human/advice"})
+"""Topics added after 1.0.0 that a session file may lack: the files of older formats have no
+channel for them (/human/advice: 1.5.0)."""
 
 TOPIC_BY_NAME: Final[Mapping[str, Topic]] = MappingProxyType({t.name: t for t in TOPICS})
 
@@ -376,3 +387,8 @@ def arrow_schema(cls: type, prefix: Sequence[tuple[str, pa.DataType]] = ()) -> p
     for f in dataclasses.fields(cls):
         columns.append(pa.field(f.name, _arrow_type(cls, f, hints[f.name]), nullable=False))
     return pa.schema(columns)
+
+
+def advice_message(rec: AdviceRecord) -> Message:
+    """/human/advice: std_msgs/String carrying `advice_json`."""
+    return "/human/advice", rec.t_ns, cdr_generic.encode_string(advice_json(rec))

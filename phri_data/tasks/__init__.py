@@ -4,7 +4,7 @@
 CoRL 2017 study tasks (``kind = "objective"``) ``human`` (0), ``cup`` (1), ``table`` (2),
 ``laptop`` (3); the HRI 2018 tasks ``hri-table`` (1) and ``cup-table`` (2), both with the
 cup and table features;
-collaborative RL tasks ``transport`` and ``reach``.
+collaborative RL tasks ``transport`` and ``reach``; the sequential task ``tabletop``.
 """
 
 from __future__ import annotations
@@ -28,3 +28,11 @@ __all__ = [
     "minimum_jerk",
     "study_config_rad",
 ]
+
+# Sequential (option) tasks: appended so that parallel edits above stay apart.
+from phri_data.tasks.tabletop import SEQUENTIAL_TASKS, TabletopTask  # noqa: E402
+
+for _sequential in SEQUENTIAL_TASKS:
+    TASKS.register(_sequential.name, _sequential)
+del _sequential
+__all__ += ["TabletopTask"]

@@ -6,10 +6,11 @@ features Φ of a trajectory of joint waypoints ξ (W, 7) with analytic gradients
 Kinematics are passed in (`phri_data.robot.kinematics.ArmKinematics`, one per worker), so a
 task instance holds no mutable state and can be shared freely.
 
-Two kinds implement it:
+Three kinds implement it:
 * ``"objective"`` — the CoRL 2017 study tasks (`phri_data.tasks.study`);
 * ``"collaborative"`` — tasks for the RL learners with a Cartesian virtual-impedance model
-  (`phri_data.tasks.collaborative`).
+  (`phri_data.tasks.collaborative`);
+* ``"sequential"`` — a sequence of options, e.g. clearing a table (`phri_data.tasks.tabletop`).
 
 Weight vectors are tuples (immutable); `theta_array` turns one into a float64 array.
 """
@@ -28,7 +29,7 @@ from phri_data.errors import TaskError
 from phri_data.robot.kinematics import ArmKinematics
 
 Array = NDArray[np.float64]
-TaskKind = Literal["objective", "collaborative"]
+TaskKind = Literal["objective", "collaborative", "sequential"]
 
 TABLE_HEIGHT_WORLD_M = 0.0
 """Table top height (m): the arm is mounted on the table, base at the world origin, so the
@@ -67,7 +68,7 @@ class Task(Protocol):
 
     @property
     def kind(self) -> TaskKind:
-        """``"objective"`` (study tasks) or ``"collaborative"`` (RL tasks)."""
+        """``"objective"`` (study tasks), ``"collaborative"`` (RL tasks) or ``"sequential"``."""
         ...
 
     @property

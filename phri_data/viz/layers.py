@@ -18,7 +18,7 @@ of ``/ee_pose`` and the root of ``/tf_static``); plots live under `PLOTS_ROOT`.
 | ``/world/paths/{planned,deformed,executed}`` | LineStrips3D | EE paths, one row per replan |
 | ``/world/scene/*`` | Boxes3D, Cylinders3D, Ellipsoids3D, Arrows3D | table, keep-out, start/goal |
 | ``/plots/theta/<feature>/<learner>`` | Scalars | θ̂(t) per learner; ``.../true`` is θ* |
-| ``/events/log`` | TextLog | corrections (start/end), replans, goal reached |
+| ``/events/log`` | TextLog | corrections (start/end), replans, goal reached, advice |
 | ``/session/info`` | TextDocument | task, learner, human model and parameters |
 
 (1) a simulated session, or any with a nonzero wrench; (2) instead, another session whose
@@ -357,7 +357,8 @@ def send_thetas(
 
 
 def send_events(rec: rr.RecordingStream, events: Sequence[tuple[int, dict[str, Any]]]) -> None:
-    """Events as a text log (markers on the timeline): corrections, replans, goal reached."""
+    """Events as a text log (markers on the timeline): corrections, replans, goal reached, and
+    an option learner's advice (/human/advice)."""
     if not events:
         return
     text, level = [], []

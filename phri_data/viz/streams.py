@@ -43,6 +43,7 @@ VIEW_TOPICS: Final = (
     "/plan/deformed",
     "/learner/theta",
     "/events",
+    "/human/advice",
 )
 """Topics `phri view` decodes itself (the rest is left to Rerun's MCAP importer)."""
 
@@ -301,6 +302,12 @@ def _events(scan: McapScan, decoder: _GenericDecoder) -> list[tuple[int, dict[st
         except json.JSONDecodeError:
             event = {"kind": "text", "text": str(msg.data)}
         out.append((t_ns, event if isinstance(event, dict) else {"kind": "text", "text": event}))
+    for t_ns, msg in decoder.decode("/human/advice"):  # an option learner's advice, as events
+        try:
+            advice = json.loads(msg.data)
+        except json.JSONDecodeError:
+            advice = {"text": str(msg.data)}
+        out.append((t_ns, {**(advice if isinstance(advice, dict) else {}), "kind": "advice"}))
     return sorted(out, key=lambda e: e[0])
 
 

@@ -57,6 +57,7 @@ def test_topic_table_matches_design() -> None:
         "/plan/deformed/joint_trajectory": "trajectory_msgs/msg/JointTrajectory",
         "/learner/theta": "std_msgs/msg/Float64MultiArray",
         "/events": "std_msgs/msg/String",
+        "/human/advice": "std_msgs/msg/String",
     }
     assert {t.name: t.schema_name for t in topics.TOPICS} == expected
     assert len(topics.TOPICS) == len(expected)  # no duplicates

@@ -42,6 +42,7 @@ def test_registry_holds_every_task() -> None:
         "laptop",
         "reach",
         "table",
+        "tabletop",
         "transport",
     ]
     assert sorted(OBJECTIVE) == ["cup", "cup-table", "hri-table", "human", "laptop", "table"]
@@ -50,7 +51,7 @@ def test_registry_holds_every_task() -> None:
         task = TASKS.get(name)
         assert isinstance(task, Task)
         assert task.name == name
-    valid = "valid: cup, cup-table, hri-table, human, laptop, reach, table"
+    valid = "valid: cup, cup-table, hri-table, human, laptop, reach, table, tabletop"
     with pytest.raises(RegistryError, match=valid):
         TASKS.get("mug")
     with pytest.raises(RegistryError, match="already registered"):

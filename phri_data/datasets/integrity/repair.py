@@ -3,8 +3,8 @@
 In order:
 
 1. Leftover temporary files of interrupted writes are moved into the backup folder.
-2. Session MCAPs (``sessions/*.mcap``) that fail `check_mcap` (truncated by a crash, a corrupt
-   chunk, chunk times or message indexes that disagree with the messages) are rebuilt by
+2. Session MCAPs (``sessions/*.mcap``) that fail `check_session_mcap` (truncated by a crash, a
+   corrupt chunk, chunk times or message indexes that disagree with the messages) are rebuilt by
    `recover_mcap` into valid indexed files holding every readable message (an unlisted one
    holding no readable message at all, e.g. 0 bytes, is moved to the backup). A file rebuilt
    without loss (every message read and verified) stays complete; one that lost data never
@@ -47,7 +47,7 @@ from phri_data.datasets.integrity.manifest_check import lenient_manifest
 from phri_data.datasets.integrity.regenerate import steps_table_of
 from phri_data.datasets.integrity.repair_files import Backup, RepairState
 from phri_data.datasets.integrity.repair_tables import repair_tables
-from phri_data.datasets.integrity.verify import EXPECTED_TOPICS, Problem
+from phri_data.datasets.integrity.verify import Problem, check_session_mcap
 from phri_data.datasets.integrity.verify_tables import check_steps
 from phri_data.errors import DatasetError
 from phri_data.faults import Faults, Stage
@@ -62,7 +62,6 @@ from phri_data.store.manifest import (
     scan_files,
     sha256_file,
 )
-from phri_data.store.mcapfile.check import check_mcap
 from phri_data.store.mcapfile.recovery import lost_data, recover_mcap
 from phri_data.store.tables import write_parquet
 
@@ -142,7 +141,7 @@ def _fix_mcaps(s: RepairState) -> None:
         if not path.is_file():
             s.unfixed.append(Problem(rel, "listed but missing; nothing to rebuild it from"))
             continue
-        check = check_mcap(path.read_bytes(), rel, EXPECTED_TOPICS, profile="ros2")
+        check = check_session_mcap(path.read_bytes(), rel)
         if check.ok:
             s.complete[sid] = not lost_data(check.metadata)
             entry = s.manifest.files.get(rel)

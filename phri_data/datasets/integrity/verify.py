@@ -50,7 +50,7 @@ from phri_data.datasets.integrity.verify_tables import (
     check_steps,
 )
 from phri_data.errors import DatasetError
-from phri_data.schema.topics import TOPICS
+from phri_data.schema.topics import OPTIONAL_TOPICS, TOPICS
 from phri_data.store.atomic import is_temporary
 from phri_data.store.manifest import (
     MANIFEST_NAME,
@@ -60,11 +60,12 @@ from phri_data.store.manifest import (
     dataset_path,
     scan_files,
 )
-from phri_data.store.mcapfile.check import check_mcap
+from phri_data.store.mcapfile.check import McapCheck, check_mcap
 from phri_data.store.mcapfile.records import Buffer
 from phri_data.store.mcapfile.recovery import lost_data
 
 EXPECTED_TOPICS: Final = {t.name: t.schema_name for t in TOPICS}
+"""Topic -> schema name of every channel a session MCAP has (`OPTIONAL_TOPICS` may be missing)."""
 ProgressCallback = Callable[[int, int], None]
 
 
@@ -225,8 +226,29 @@ def _check_content(buf: Buffer, rel: str, res: _Result) -> None:
         res.problems += check_steps(table, sid)
 
 
+def check_session_mcap(buf: Buffer, rel: str) -> McapCheck:
+    """`check_mcap` of a session MCAP (profile ``ros2``) with its topics as policy findings: every
+    channel of `EXPECTED_TOPICS` with its schema, none other; one of `OPTIONAL_TOPICS` may be
+    missing (a file of an older format). Skipped when damage left no channel to compare."""
+    check = check_mcap(buf, rel, profile="ros2")
+    if check.problems and not check.topics:
+        return check  # damage hides the channels (e.g. a truncated file): nothing to compare
+    for topic, schema in EXPECTED_TOPICS.items():
+        if topic not in check.topics:
+            if topic not in OPTIONAL_TOPICS:
+                check.policy.append(f"channel {topic} ({schema}) is missing")
+        elif check.topics[topic] != schema:
+            check.policy.append(
+                f"channel {topic} has schema {check.topics[topic]!r}, expected {schema!r}"
+            )
+    extra = sorted(set(check.topics) - set(EXPECTED_TOPICS))
+    if extra:
+        check.policy.append(f"unexpected channels {extra}")
+    return check
+
+
 def _check_session_mcap(buf: Buffer, rel: str, sid: str | None, res: _Result) -> None:
-    check = check_mcap(buf, rel, EXPECTED_TOPICS, profile="ros2")
+    check = check_session_mcap(buf, rel)
     res.problems += check.findings  # damage, and policy: a phri-data session file meets both
     res.facts["joint_states"] = check.message_counts.get("/joint_states")
     res.facts["recovered"] = lost_data(check.metadata)  # rebuilt, and some data was lost
