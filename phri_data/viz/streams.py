@@ -2,9 +2,11 @@
 
 The 1 kHz and hand-rate topics written by the project's recorder are fixed-size CDR messages:
 they are decoded in one numpy pass with the writer's own templates
-(`phri_data.schema.cdr.FixedLayout.decode`). Messages of any other layout (another writer, a
-different frame id) and the low-rate variable-size topics (paths, θ̂, events) go through
-``mcap_ros2``'s generic decoder, so a foreign but well-typed file still views.
+(`phri_data.schema.cdr.FixedLayout.decode`). The low-rate variable-size topics (paths, θ̂,
+events, advice) are read with the session decoder's own readers (`phri_data.schema.cdr_read`),
+one decoder per layout. Messages of any other layout (another writer, a different frame id, a
+big-endian payload, another type) go through ``mcap_ros2``'s generic decoder, so a foreign but
+well-typed file still views.
 
 Every time is int64 ns of the MCAP log time (sim time since the session start for recorded
 sessions); positions are world frame (m), z up; covariances m².
@@ -23,9 +25,9 @@ from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
 from numpy.typing import NDArray
 
-from phri_data.errors import ViewerError
+from phri_data.errors import DatasetError, ViewerError
 from phri_data.robot.description import JOINT_NAMES
-from phri_data.schema import cdr
+from phri_data.schema import cdr, cdr_read
 from phri_data.schema.topics import WORLD_FRAME
 from phri_data.store.mcapfile.scan import McapScan
 
@@ -266,18 +268,45 @@ def _joint_efforts(scan: McapScan, decoder: _GenericDecoder, topic: str) -> tupl
     return _times(rows), _ragged([msg.effort for _, msg in rows], len(JOINT_NAMES))
 
 
+def _read(
+    scan: McapScan, topic: str, schema_name: str, read: Callable[[bytes, str], Any]
+) -> list[tuple[int, Any]] | None:
+    """``topic``'s (log time, value) read by the project's reader of ``schema_name``; None when
+    the channel has another type or a payload does not read (the generic decoder's turn)."""
+    info = scan.schema_of(topic)
+    messages = scan.messages.get(topic, [])
+    if info is None or info.name != schema_name:
+        return None
+    try:
+        return [(t, read(payload, f"{scan.path}: {topic}")) for t, payload in messages]
+    except DatasetError:
+        return None
+
+
 def _paths(scan: McapScan, decoder: _GenericDecoder, topic: str) -> TimedPaths:
-    rows = decoder.decode(topic)
-    paths = [
-        np.array([_xyz(p.pose.position) for p in msg.poses], dtype=np.float64).reshape(-1, 3)
-        for _, msg in rows
-    ]
-    return TimedPaths(_times(rows), paths)
+    rows = _read(scan, topic, "nav_msgs/msg/Path", lambda d, w: cdr_read.path_points(d, w)[1])
+    if rows is None:
+        rows = [
+            (t, np.array([_xyz(p.pose.position) for p in msg.poses], dtype=np.float64))
+            for t, msg in decoder.decode(topic)
+        ]
+    return TimedPaths(_times(rows), [np.asarray(p).reshape(-1, 3) for _, p in rows])
 
 
 def _theta(scan: McapScan, decoder: _GenericDecoder) -> tuple[I64, F64]:
-    rows = decoder.decode("/learner/theta")
-    return _times(rows), _ragged([msg.data for _, msg in rows], 0)
+    topic = "/learner/theta"
+    rows = _read(scan, topic, "std_msgs/msg/Float64MultiArray", cdr_read.float64_array)
+    if rows is None:
+        rows = [(t, msg.data) for t, msg in decoder.decode(topic)]
+    return _times(rows), _ragged([data for _, data in rows], 0)
+
+
+def _texts(scan: McapScan, decoder: _GenericDecoder, topic: str) -> list[tuple[int, str]]:
+    """std_msgs/String messages of ``topic`` as (log time, text)."""
+    rows = _read(scan, topic, "std_msgs/msg/String", cdr_read.string_data)
+    if rows is None:
+        rows = [(t, str(msg.data)) for t, msg in decoder.decode(topic)]
+    return rows
 
 
 def _times(rows: list[tuple[int, Any]]) -> I64:
@@ -296,17 +325,17 @@ def _ragged(values: list[Any], empty_width: int) -> F64:
 
 def _events(scan: McapScan, decoder: _GenericDecoder) -> list[tuple[int, dict[str, Any]]]:
     out = []
-    for t_ns, msg in decoder.decode("/events"):
+    for t_ns, text in _texts(scan, decoder, "/events"):
         try:
-            event = json.loads(msg.data)
+            event = json.loads(text)
         except json.JSONDecodeError:
-            event = {"kind": "text", "text": str(msg.data)}
+            event = {"kind": "text", "text": text}
         out.append((t_ns, event if isinstance(event, dict) else {"kind": "text", "text": event}))
-    for t_ns, msg in decoder.decode("/human/advice"):  # an option learner's advice, as events
+    for t_ns, text in _texts(scan, decoder, "/human/advice"):  # an option learner's advice
         try:
-            advice = json.loads(msg.data)
+            advice = json.loads(text)
         except json.JSONDecodeError:
-            advice = {"text": str(msg.data)}
+            advice = {"text": text}
         out.append((t_ns, {**(advice if isinstance(advice, dict) else {}), "kind": "advice"}))
     return sorted(out, key=lambda e: e[0])
 

@@ -7,7 +7,7 @@ which `phri dataset repair` regenerates the Parquet tables. The four 1 kHz strea
 with the writer's own fixed layouts (`phri_data.schema.cdr`): every payload must match the
 layout's template byte for byte outside the number slots, so the decoded float64 values are
 exactly the ones written. Low-rate messages (Path, JointTrajectory, Float64MultiArray, String) go
-through `CdrReader`, a bounds-checked little-endian CDR reader. Any mismatch raises
+through `phri_data.schema.cdr_read` (the viewer's decoder of the same layouts). Any mismatch raises
 `DatasetError` naming the file, topic and message.
 
 Time: ``t_ns`` is int64 ns of session time (Time stamps: sec * 1e9 + nanosec). A plan's θ is the
@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import json
 import os
-import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,6 +28,13 @@ import numpy as np
 
 from phri_data.errors import DatasetError
 from phri_data.schema import cdr
+from phri_data.schema.cdr_read import (
+    CdrReader,
+    float64_array,
+    path_points,
+    string_data,
+    trajectory_points,
+)
 from phri_data.schema.records import (
     EVENT_KINDS,
     EventRecord,
@@ -39,7 +45,6 @@ from phri_data.schema.records import (
 from phri_data.schema.topics import PLAN_TOPICS
 from phri_data.store.mcapfile.scan import scan_mcap
 
-NS_PER_S = 1_000_000_000
 Message = tuple[int, bytes]
 """One message of a topic: (log time ns, CDR payload)."""
 _TOPICS: Final = (
@@ -52,56 +57,6 @@ _TOPICS: Final = (
     *(topic for pair in PLAN_TOPICS.values() for topic in pair),
 )
 """The topics a session is decoded from (the others are not kept by the scan)."""
-
-
-class CdrReader:
-    """Little-endian plain CDR reader over one payload (after its 4-byte encapsulation header);
-    alignment counts from the byte after the header. Overruns raise DatasetError."""
-
-    def __init__(self, data: bytes, where: str) -> None:
-        if len(data) < 4 or data[:2] != b"\x00\x01":
-            raise DatasetError(f"{where}: not a little-endian CDR payload")
-        self.data, self.pos, self.where = data, 4, where
-
-    def _take(self, size: int, align: int) -> int:
-        self.pos += -(self.pos - 4) % align
-        start, self.pos = self.pos, self.pos + size
-        if size < 0 or self.pos > len(self.data):
-            raise DatasetError(f"{self.where}: payload ends early (byte {start} + {size})")
-        return start
-
-    def u32(self) -> int:
-        return int(struct.unpack_from("<I", self.data, self._take(4, 4))[0])
-
-    def time_ns(self) -> int:
-        """builtin_interfaces/Time or Duration (int32 sec, uint32 nanosec) as int ns."""
-        sec, nsec = struct.unpack_from("<iI", self.data, self._take(8, 4))
-        return int(sec) * NS_PER_S + int(nsec)
-
-    def string(self) -> str:
-        n = self.u32()
-        raw = self.data[self._take(n, 1) : self.pos]
-        if n == 0 or raw[-1:] != b"\0":
-            raise DatasetError(f"{self.where}: string is not NUL-terminated")
-        try:
-            return raw[:-1].decode("utf-8")
-        except UnicodeDecodeError as err:
-            raise DatasetError(f"{self.where}: string is not UTF-8") from err
-
-    def f64s(self, n: int) -> np.ndarray:
-        if n == 0:
-            return np.zeros(0)
-        start = self._take(8 * n, 8)
-        return np.frombuffer(self.data, "<f8", count=n, offset=start).astype(np.float64)
-
-    def f64_seq(self) -> np.ndarray:
-        return self.f64s(self.count(8))
-
-    def count(self, item_bytes: int) -> int:
-        n = self.u32()
-        if n * item_bytes > len(self.data) - self.pos:
-            raise DatasetError(f"{self.where}: sequence of {n} elements overruns the payload")
-        return n
 
 
 @dataclass(frozen=True)
@@ -234,8 +189,8 @@ def _plans(
             raise DatasetError(f"{where}: {len(paths)} {path_topic} but {len(trajs)} {traj_topic}")
         for path_msg, traj_msg in zip(paths, trajs, strict=True):
             t = int(path_msg[0])
-            stamps, xyz = _path(path_msg[1], f"{where}: {path_topic}")
-            offsets, waypoints = _trajectory(traj_msg[1], f"{where}: {traj_topic}")
+            stamps, xyz = path_points(path_msg[1], f"{where}: {path_topic}")
+            offsets, waypoints = trajectory_points(traj_msg[1], f"{where}: {traj_topic}")
             if traj_msg[0] != t or not np.array_equal(offsets + t, stamps):
                 raise DatasetError(f"{where}: {traj_topic} at t_ns={t} does not match {path_topic}")
             k = int(np.searchsorted(theta_t, t, side="right")) - 1
@@ -247,54 +202,13 @@ def _plans(
     return tuple(rec for _, rec in found)
 
 
-def _path(data: bytes, where: str) -> tuple[np.ndarray, np.ndarray]:
-    """nav_msgs/Path -> pose stamps (W,) int64 ns, positions (W, 3) m."""
-    r = CdrReader(data, where)
-    r.time_ns()
-    r.string()
-    n = r.count(16)
-    stamps, xyz = np.zeros(n, np.int64), np.zeros((n, 3))
-    for i in range(n):
-        stamps[i] = r.time_ns()
-        r.string()
-        pose = r.f64s(7)
-        xyz[i] = pose[:3]
-    return stamps, xyz
-
-
-def _trajectory(data: bytes, where: str) -> tuple[np.ndarray, np.ndarray]:
-    """trajectory_msgs/JointTrajectory -> time_from_start (W,) int64 ns, positions (W, J) rad."""
-    r = CdrReader(data, where)
-    r.time_ns()
-    r.string()
-    names = [r.string() for _ in range(r.count(5))]
-    n = r.count(20)
-    offsets, positions = np.zeros(n, np.int64), np.zeros((n, len(names)))
-    for i in range(n):
-        pos = r.f64_seq()
-        for _ in range(3):  # velocities, accelerations, effort
-            r.f64_seq()
-        if pos.size != len(names):
-            raise DatasetError(f"{where}: point {i} has {pos.size} positions, {len(names)} joints")
-        positions[i] = pos
-        offsets[i] = r.time_ns()
-    return offsets, positions
-
-
 def _theta(msg: Message, where: str) -> ThetaRecord:
-    r = CdrReader(msg[1], where)
-    for _ in range(r.count(12)):  # dimensions: label, size, stride
-        r.string()
-        r.u32()
-        r.u32()
-    r.u32()  # data_offset
-    return ThetaRecord(int(msg[0]), r.f64_seq())
+    return ThetaRecord(int(msg[0]), float64_array(msg[1], where))
 
 
 def _event(msg: Message, where: str) -> EventRecord:
     t_msg, payload = msg
-    r = CdrReader(payload, where)
-    obj = _json_object(r.string().encode(), f"{where} at t_ns={t_msg}")
+    obj = _json_object(string_data(payload, where).encode(), f"{where} at t_ns={t_msg}")
     kind, t_ns = obj.pop("kind", None), obj.pop("t_ns", None)
     if kind not in EVENT_KINDS or not isinstance(t_ns, int) or t_ns != t_msg:
         raise DatasetError(f"{where}: event {kind!r} at t_ns={t_ns!r} is malformed")
