@@ -53,7 +53,7 @@ def bench_task(task: str, root: Path, repeats: int, seed: int) -> dict[str, floa
     times, outcome = [], None
     for _ in range(repeats):
         t0 = time.perf_counter()
-        outcome = run_job(job)
+        outcome, _ = run_job(job)
         times.append(time.perf_counter() - t0)
     assert outcome is not None and not outcome.error, outcome
     theta = outcome.theta or []

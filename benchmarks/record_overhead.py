@@ -37,7 +37,7 @@ def record(duration_s: float, out: Path) -> float:
     (out / "sessions").mkdir(parents=True)
     (out / "tables" / "steps").mkdir(parents=True)
     start = time.perf_counter()
-    outcome = record_session(config.session_configs()[0], out)
+    outcome, _ = record_session(config.session_configs()[0], out)
     elapsed = time.perf_counter() - start
     if outcome.error:
         raise SystemExit(outcome.error)

@@ -31,6 +31,7 @@ if TYPE_CHECKING:
     from phri_data.evaluators.evaluate import EvaluationResult
     from phri_data.recorders.config import RecordConfig
     from phri_data.recorders.record import RecordResult
+    from phri_data.viz.campaign import CampaignResult
     from phri_data.viz.recording import RrdResult
 
 PathLike = str | os.PathLike[str]
@@ -50,6 +51,7 @@ __all__ = [
     "record_config",
     "table",
     "view",
+    "view_campaign",
 ]
 
 
@@ -98,6 +100,7 @@ def record_config(
     vary_participants: bool = True,
     profile: str = "",
     arm: str = "",
+    episodes: int = 1,
 ) -> RecordConfig:
     """The checked recording plan of ``phri record`` (the options of the same names).
 
@@ -105,7 +108,9 @@ def record_config(
     human-parameter file (``phri calibrate``'s human_params.json) whose model and values are
     used, `human_overrides` (HumanParams field -> value) on top; learner_params: learner
     settings as text, e.g. ``{"mu": "0.004"}``; duration_s: simulated seconds per session in
-    whole 0.1 s blocks (None: the task's own); profile / arm: "" for the task's study robot's.
+    whole 0.1 s blocks (None: the task's own); profile / arm: "" for the task's study robot's;
+    episodes: K > 1 makes each session a campaign of K episodes with the same participant, the
+    learner's learnt state carried from one to the next.
     """
     model, overrides = _resolve_human(
         human,
@@ -126,6 +131,7 @@ def record_config(
         learner_params=dict(learner_params or {}),
         profile=profile,
         arm=arm,
+        episodes=episodes,
     )
 
 
@@ -210,6 +216,19 @@ def view(
         Path(path), session, None if evaluation is None else Path(evaluation), Path(save)
     )
     return result
+
+
+def view_campaign(
+    path: PathLike, campaign: str, *, save: PathLike, evaluation: PathLike | None = None
+) -> CampaignResult:
+    """Write the Rerun recording of every episode of `campaign` (a ``campaign_id`` of the
+    dataset folder `path`) to `save`, the episodes one after another on one session-time
+    axis, as ``phri view PATH --campaign ID --save FILE``."""
+    from phri_data.viz.view import view_campaign as build_campaign
+
+    return build_campaign(
+        Path(path), campaign, None if evaluation is None else Path(evaluation), Path(save)
+    )
 
 
 def _resolve_human(

@@ -14,7 +14,13 @@ Definitions (cost form: the planner minimises θᵀΦ):
 * final_regret = θ*ᵀΦ(ξ(θ̂_final)) − θ*ᵀΦ(ξ*), the plan from the final estimate;
 * theta_angle_rad = angle(θ̂, θ*); theta_l2 = ‖θ̂ − θ*‖₂;
 * weight_path = Σ_k ‖θ̂_k − θ̂_{k−1}‖₂ over the estimate history;
-* undo_count = number of (update, feature) pairs where the weight moved away from θ*.
+* undo_count = number of (update, feature) pairs where the weight moved away from θ*;
+* episode_return = −θ*ᵀΦ(ξ_exec), the return the person's true objective gives the executed
+  motion (collaborative tasks: minus the summed distance and human-effort costs, the episode
+  return up to its constant time penalty), the quantity a learning curve over episodes plots;
+* final_distance = ‖p_end − p_goal‖ / ‖p_start − p_goal‖, the end effector's distance to the
+  goal position (world, m) at the end of the session over that at its start (0: reached; null
+  when the start is within 1 cm of the goal, e.g. a task that ends at home).
 """
 
 from __future__ import annotations
@@ -40,10 +46,16 @@ METRIC_COLUMNS: Final = (
     "theta_l2",
     "weight_path",
     "undo_count",
+    "episode_return",
+    "final_distance",
 )
 """Metric column names, in report order (docs/metrics.md)."""
 
 KEY_COLUMNS: Final = ("session_id", "learner", "task", "mode")
+
+GOAL_TOLERANCE_M: Final = 0.01
+"""Start-to-goal distance (m) below which `final_distance` is undefined (this toolkit's choice:
+1 cm, well below the tasks' start-goal distances of 0.3–0.7 m)."""
 
 
 def effort_l2_Nm(tau_samples_Nm: Array) -> float:
@@ -110,3 +122,18 @@ def undo_count(theta_history: Array, theta_star: Array) -> int:
         return 0
     dist = np.abs(hist - np.asarray(theta_star, dtype=np.float64))
     return int(np.count_nonzero(dist[1:] > dist[:-1] + 1e-12))
+
+
+def episode_return(theta_star: Array, phi_executed: Array) -> float:
+    """−θ*ᵀΦ(ξ_exec) for θ*, Φ (F,) in cost form."""
+    return -float(np.dot(theta_star, phi_executed))
+
+
+def final_distance(start_m: Array, end_m: Array, goal_m: Array) -> float | None:
+    """‖end − goal‖ / ‖start − goal‖ of EE positions (3,) m; None when the start is within
+    `GOAL_TOLERANCE_M` of the goal (a task that ends where it starts: no distance to cover)."""
+    start, end, goal = (np.asarray(v, dtype=np.float64) for v in (start_m, end_m, goal_m))
+    initial = float(np.linalg.norm(start - goal))
+    if initial < GOAL_TOLERANCE_M:
+        return None
+    return float(np.linalg.norm(end - goal)) / initial

@@ -9,7 +9,7 @@ import typer
 
 from phri_data.errors import ConfigError
 from phri_data.executors import MAX_JOBS
-from phri_data.recorders.config import BLOCK_S, MAX_DURATION_S, MAX_SESSIONS
+from phri_data.recorders.config import BLOCK_S, MAX_DURATION_S, MAX_EPISODES, MAX_SESSIONS
 
 HELP = """Simulate pHRI sessions (MuJoCo arm, simulated human, online learner) into a dataset.
 
@@ -26,6 +26,8 @@ Example:
   phri record --task cup --learner none --arm impedance --sessions 10 --out runs/cup-stiff
 
   phri record --task cup --learner map --human-params runs/cal/human_params.json --out runs/cup
+
+  phri record --task reach --learner gp-q --episodes 10 --sessions 5 --out runs/reach-curve
 
   phri record --task tabletop --learner mcts --learner-param feedback_probability=1 --out runs/tt
 """
@@ -116,6 +118,12 @@ def record(
         "velocity PID, fitted to the CoRL 2017 logs) or impedance (a stiff joint impedance). "
         "Default: jaco-admittance for the study tasks, impedance for other tasks.",
     ),
+    episodes: int = typer.Option(
+        1,
+        help=f"Episodes per session, 1 ≤ K ≤ {MAX_EPISODES}: each session becomes a campaign of "
+        "K episodes with the same participant, the learner keeping what it learnt (one MCAP "
+        "per episode, ids <session>-e000 …).",
+    ),
     same_participant: bool = typer.Option(
         False, help="Do not vary the human's parameters between sessions."
     ),
@@ -143,6 +151,7 @@ def record(
         vary_participants=not same_participant,
         profile=profile,
         arm=arm,
+        episodes=episodes,
     )
     make_executor(executor, jobs)  # a bad --executor / --jobs fails before the progress bar
     with progress_bar(f"recording {task}/{learner}", enabled=not quiet) as callback:

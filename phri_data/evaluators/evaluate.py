@@ -34,7 +34,8 @@ import numpy as np
 from phri_data.datasets.reader import Dataset, check_config, open_dataset
 from phri_data.errors import DatasetError, EvaluationError, PhriDataError
 from phri_data.evaluators import outputs, study_agreement
-from phri_data.evaluators.jobs import MODES, EvalJob, JobOutcome, run_job
+from phri_data.evaluators.curves import CURVES_SCHEMA, curve_plot, curve_rows, render_curves
+from phri_data.evaluators.jobs import MODES, EvalJob, JobOutcome, run_campaign
 from phri_data.evaluators.plots import PLOT_METRICS, metric_plot, theta_plot
 from phri_data.evaluators.report import ReportInput, render_report
 from phri_data.evaluators.statistics import N_RESAMPLES, summary_rows
@@ -68,6 +69,8 @@ class EvaluationResult:
     learners: tuple[str, ...]
     metrics: list[dict[str, Any]] = field(default_factory=list)
     summary: list[dict[str, Any]] = field(default_factory=list)
+    curves: list[dict[str, Any]] = field(default_factory=list)
+    """Learning curves over the episodes of campaigns (`phri_data.evaluators.curves`)."""
     skipped: dict[str, str] = field(default_factory=dict)
     files: list[str] = field(default_factory=list)
     references: list[str] = field(default_factory=list)
@@ -133,12 +136,14 @@ def evaluate(
         baseline=BASELINE if BASELINE in names else "",
         n_resamples=n_resamples,
     )
+    episodes = {job.session_id: job.episode for job in plan if job.campaign_id}
     result = EvaluationResult(
         out_dir=out,
         mode=mode,
         learners=names,
         metrics=rows,
         summary=summary,
+        curves=curve_rows(rows, episodes, mode, names, n_resamples),
         skipped=skipped,
         references=[e.session_id for e in ds if is_reference(e.row)],
         jobs=plan,
@@ -292,6 +297,8 @@ def plan_jobs(
                         profile=profile or recorded_profile(row),
                         mcap_path=str(ds.path / "sessions" / f"{sid}.mcap"),
                         condition=str(row.get("learner") or ""),
+                        campaign_id=str(row.get("campaign_id") or ""),
+                        episode=int(row.get("episode") or 0),
                     )
                 )
     return plan, rows
@@ -318,7 +325,9 @@ def run_jobs(
     progress: ProgressCallback | None = None,
     executor: str = "process",
 ) -> list[JobOutcome]:
-    """Run every job on `executor` with `jobs` at a time; outcomes in `plan` order.
+    """Run every job on `executor` with `jobs` at a time; outcomes in `plan` order. The
+    episodes of a campaign run as one task, in episode order, with one learner per learner name
+    (`run_campaign`).
 
     A job's PhriDataError becomes an EvaluationError here (remaining jobs are cancelled).
     """
@@ -326,12 +335,27 @@ def run_jobs(
     total = len(plan)
     if progress:
         progress(0, total)
-    results = []
-    for done, outcome in enumerate(runner.map_ordered(run_job, plan), start=1):
-        results.append(_checked(outcome))
-        if progress:
-            progress(done, total)
-    return results
+    groups = campaign_groups(plan)
+    results: list[JobOutcome | None] = [None] * total
+    done = 0
+    tasks = [tuple(plan[i] for i in group) for group in groups]
+    for group, outcomes in zip(groups, runner.map_ordered(run_campaign, tasks), strict=True):
+        for i, outcome in zip(group, outcomes, strict=False):
+            results[i] = _checked(outcome)
+            done += 1
+            if progress:
+                progress(done, total)
+    return [r for r in results if r is not None]
+
+
+def campaign_groups(plan: Sequence[EvalJob]) -> list[list[int]]:
+    """Indices of `plan` grouped into (campaign × learner) tasks in episode order, the groups in
+    order of their first job (a lone session's job is a group of one)."""
+    groups: dict[tuple[str, str] | int, list[int]] = {}
+    for i, job in enumerate(plan):
+        key: tuple[str, str] | int = (job.campaign_id, job.learner) if job.campaign_id else i
+        groups.setdefault(key, []).append(i)
+    return [sorted(g, key=lambda i: plan[i].episode) for g in groups.values()]
 
 
 def _checked(outcome: JobOutcome) -> JobOutcome:
@@ -361,6 +385,8 @@ def _write(
         outputs.write_table(out, outputs.THETAS_FILE, theta_rows, THETAS_SCHEMA),
         outputs.write_table(out, outputs.SUMMARY_FILE, result.summary, SUMMARY_SCHEMA),
     ]
+    if result.curves:
+        files.append(outputs.write_table(out, outputs.CURVES_FILE, result.curves, CURVES_SCHEMA))
     plots = []
     for metric in PLOT_METRICS[result.mode]:
         rel = f"{outputs.PLOTS_DIR}/{metric}.png"
@@ -376,6 +402,10 @@ def _write(
         rel = f"{outputs.PLOTS_DIR}/theta_{task}.png"
         star = np.asarray(spec.theta_star, dtype=np.float64)
         if theta_plot(out / rel, task, tuple(spec.feature_names), star, runs):
+            plots.append(rel)
+    for task in sorted({str(r["task"]) for r in result.curves}):
+        rel = f"{outputs.PLOTS_DIR}/curve_{task}.png"
+        if curve_plot(out / rel, task, result.curves):
             plots.append(rel)
     final_thetas = {(o.session_id, o.learner): o.theta[-1] for o in outcomes if o.theta}
     session_rows = {e.session_id: e.row for e in ds if e.row is not None}
@@ -406,6 +436,7 @@ def _write(
             twins=render_twins(twin_rows(session_rows, result.metrics))
             if result.mode == "closed-loop"
             else (),
+            curves=render_curves(result.curves, plots),
         )
     )
     files += [*plots, outputs.write_text(out, outputs.REPORT_FILE, text)]

@@ -9,6 +9,10 @@ Replay seeding: the learner's generator is the one the recorder gave the online 
 child 3 of ``numpy.random.SeedSequence([seed, index])`` (`phri_data.recorders.setup`), so a
 stochastic learner replayed on its own session sees the same random numbers it saw online.
 
+Campaigns: the episodes of one campaign (`EvalJob.campaign_id`) are scored by one learner
+object in episode order (`run_campaign`), so that what it learnt in episode e carries into
+episode e + 1 in replay and closed loop as it did when they were recorded.
+
 Imported study logs (sessions.parquet ``source`` other than ``"simulation"``,
 `phri_data.importers`): their steps rows are the logged ~10 Hz samples themselves,
 so replay feeds one observation per row (`phri_data.learners.observations.logged_samples`).
@@ -16,6 +20,7 @@ so replay feeds one observation per row (`phri_data.learners.observations.logged
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final
@@ -27,6 +32,7 @@ from phri_data.errors import PhriDataError
 from phri_data.evaluators.replay import ScoredRun
 
 if TYPE_CHECKING:
+    from phri_data.learners import Learner
     from phri_data.learners.base import LearnerContext, Observation
     from phri_data.learners.profiles import SessionLog
     from phri_data.schema.records import StepBlock
@@ -69,6 +75,8 @@ class EvalJob:
     profile: str = "dense"
     mcap_path: str = ""
     condition: str = ""
+    campaign_id: str = ""
+    episode: int = 0
 
 
 @dataclass(frozen=True)
@@ -86,19 +94,37 @@ class JobOutcome:
     study: dict[str, Any] | None = None
 
 
-def run_job(job: EvalJob) -> JobOutcome:
-    """Score `job` (replay or closed-loop); PhriDataErrors come back as `JobOutcome.error`."""
+def run_campaign(jobs: tuple[EvalJob, ...]) -> list[JobOutcome]:
+    """Score the episodes of one campaign with one learner, in order (a lone session is a
+    campaign of one); stops at the first job that fails (its outcome holds the error)."""
+    outcomes: list[JobOutcome] = []
+    learner: Learner | None = None
+    for job in jobs:
+        outcome, learner = run_job(job, learner)
+        outcomes.append(outcome)
+        if outcome.error:
+            break
+    return outcomes
+
+
+def run_job(job: EvalJob, learner: Learner | None = None) -> tuple[JobOutcome, Learner | None]:
+    """Score `job` (replay or closed-loop); PhriDataErrors come back as `JobOutcome.error`.
+    ``learner``: the one the campaign's previous episode left (None: a fresh one); returns
+    the learner for the next episode."""
+    from phri_data.learners.factory import make_learner
+
     try:
         if job.mode == "closed-loop":
-            run, study = _closed_loop(job), None
+            (run, learner), study = _closed_loop(job, learner), None
         else:
             from phri_data.evaluators.replay import replay_learner
-            from phri_data.learners.factory import make_learner
 
+            if learner is None:
+                learner = make_learner(job.learner, dict(job.learner_params))
             log = _study_log(job)
             replay = _replay_inputs(job, log)
             run = replay_learner(
-                make_learner(job.learner, dict(job.learner_params)),
+                learner,
                 replay.context,
                 replay.observations,
                 replay.theta_star,
@@ -107,13 +133,14 @@ def run_job(job: EvalJob) -> JobOutcome:
             )
             study = _study(job, run, log, replay)
     except PhriDataError as err:
-        return JobOutcome(
+        outcome = JobOutcome(
             session_id=job.session_id,
             learner=job.learner,
             error=f"session {job.session_id}, learner {job.learner}: {err}",
         )
+        return outcome, None
     theta = None if run.theta is None else [[float(v) for v in row] for row in run.theta]
-    return JobOutcome(
+    outcome = JobOutcome(
         session_id=job.session_id,
         learner=job.learner,
         metrics=dict(run.metrics),
@@ -121,6 +148,7 @@ def run_job(job: EvalJob) -> JobOutcome:
         theta=theta,
         study=study,
     )
+    return outcome, learner
 
 
 def _study_log(job: EvalJob) -> DecodedSession | None:
@@ -234,6 +262,8 @@ def _replay_inputs(job: EvalJob, log: DecodedSession | None) -> ReplayInputs:
     context = scoring  # one context (one plan cache) unless the profile follows the log
     if log is not None and PROFILES.get(job.profile).follows_logs:
         context = build_learner_context(task, kinematics, job.profile, session_log(log, steps))
+    if job.episode:
+        context = dataclasses.replace(context, episode=job.episode)
     theta_star = np.asarray(
         task.theta_star if job.theta_star is None else job.theta_star, dtype=np.float64
     )
@@ -249,12 +279,12 @@ def _replay_inputs(job: EvalJob, log: DecodedSession | None) -> ReplayInputs:
     return ReplayInputs(context, scoring, observations, theta_star)
 
 
-def _closed_loop(job: EvalJob) -> ScoredRun:
+def _closed_loop(job: EvalJob, learner: Learner | None) -> tuple[ScoredRun, Learner]:
     from phri_data.datasets.reader import parse_session_config
     from phri_data.evaluators.closed_loop import closed_loop_learner
 
     config = parse_session_config(job.config_json, "config_json", job.session_id)
-    return closed_loop_learner(config, job.learner, job.learner_params)
+    return closed_loop_learner(config, job.learner, job.learner_params, learner)
 
 
 def learner_rng(job: EvalJob) -> np.random.Generator:

@@ -39,8 +39,17 @@ METRICS_FILE: Final = "metrics.parquet"
 THETAS_FILE: Final = "thetas.parquet"
 SUMMARY_FILE: Final = "summary.parquet"
 REPORT_FILE: Final = "report.md"
+CURVES_FILE: Final = "curves.parquet"
 PLOTS_DIR: Final = "plots"
-OUTPUTS: Final = (METRICS_FILE, THETAS_FILE, SUMMARY_FILE, REPORT_FILE, PLOTS_DIR, MARKER)
+OUTPUTS: Final = (
+    METRICS_FILE,
+    THETAS_FILE,
+    SUMMARY_FILE,
+    REPORT_FILE,
+    CURVES_FILE,
+    PLOTS_DIR,
+    MARKER,
+)
 
 
 def check_out_dir(out_dir: Path, dataset_dir: Path, overwrite: bool) -> None:

@@ -6,6 +6,8 @@
   with every session as a point on top (fixed horizontal spread, no random jitter).
 * ``plots/theta_<task>.png``: θ̂(t) per feature (one panel each), a thin line per session and
   the mean over sessions in bold per learner, θ* dashed.
+* ``plots/curve_<task>.png`` (campaigns of episodes, `phri_data.evaluators.curves`): learning
+  curves, the mean over participants per episode with its 95 % CI band, per learner.
 * ``plots/study_final.png`` (replay of imported study sessions): final task weights of the
   replayed learner against the study robot's, a point per session, a panel per task.
 
@@ -36,6 +38,8 @@ LABELS: Final = {
     "interaction_time_s": "interaction time (s)",
     "regret": "regret θ*ᵀΦ(ξ_exec) − θ*ᵀΦ(ξ*)",
     "final_regret": "final regret θ*ᵀΦ(ξ(θ̂)) − θ*ᵀΦ(ξ*)",
+    "episode_return": "return −θ*ᵀΦ(ξ_exec)",
+    "final_distance": "final distance to goal (of start)",
 }
 COLORS: Final = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf")
 
@@ -77,7 +81,7 @@ def metric_plot(
         ax.set_title(task)
         ax.grid(axis="y", alpha=0.3)
     axes[0].set_ylabel(LABELS.get(metric, metric))
-    _save(fig, path)
+    save_figure(fig, path)
     return True
 
 
@@ -108,7 +112,7 @@ def theta_plot(
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("weight (cost form)")
     axes[-1].legend(loc="best", fontsize=8)
-    _save(fig, path)
+    save_figure(fig, path)
     return True
 
 
@@ -136,10 +140,11 @@ def study_final_plot(path: Path, rows: Sequence[Mapping[str, Any]]) -> bool:
         ax.set_xlabel("study robot's final weight")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("replayed final weight")
-    _save(fig, path)
+    save_figure(fig, path)
     return True
 
 
-def _save(fig: Figure, path: Path) -> None:
+def save_figure(fig: Figure, path: Path) -> None:
+    """Write `fig` as a PNG atomically, without version or date metadata."""
     with atomic_path(path, make_parents=True) as tmp:
         fig.savefig(tmp, format="png", metadata={"Software": None})

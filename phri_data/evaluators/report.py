@@ -41,6 +41,8 @@ class ReportInput:
     """The learner profiles the sessions were replayed under."""
     twins: Sequence[str] = ()
     """Markdown lines of `phri_data.evaluators.twins.render_twins` (closed loop with twins)."""
+    curves: Sequence[str] = ()
+    """Markdown lines of `phri_data.evaluators.curves.render_curves` (campaigns of episodes)."""
 
 
 def render_report(r: ReportInput) -> str:
@@ -83,6 +85,7 @@ def render_report(r: ReportInput) -> str:
     lines += render_comparison(r.study_rows, r.study_citations)
     lines += list(r.study_sessions)
     lines += list(r.twins)
+    lines += list(r.curves)
     if r.plots:
         lines += ["", "## Plots", ""]
         lines += [f"![{p}]({p})" for p in r.plots]

@@ -89,8 +89,10 @@ class MapLearner:
         return task_kind == "objective"
 
     def reset(self, context: LearnerContext, rng: np.random.Generator) -> None:
+        """Episode 0 starts from θ0; a later episode from the θ̂ the last one ended with."""
         self._context = context
-        self.theta_ = np.array(context.theta0, dtype=np.float64)
+        if context.episode == 0 or self.theta_ is None:
+            self.theta_ = np.array(context.theta0, dtype=np.float64)
         self._plan = context.plan(self.theta_, None, 0.0)
         self.plan_version_ = 1
         self.deformed_ = None

@@ -128,19 +128,23 @@ class QmdpLearner:
         return task_kind == "objective"
 
     def reset(self, context: LearnerContext, rng: np.random.Generator) -> None:
-        theta0 = np.array(context.theta0, dtype=np.float64)
+        """Episode 0 starts from the prior; a later episode from the belief the last one ended
+        with (its E_b[θ] planned)."""
         free = free_weights(context)
         grid, prior = self._grid_and_prior(context, free)
         self._context = context
         self._free = free
         self.theta_grid_ = grid
-        self.belief_ = prior
         self.beta_ = self._betas(context, free)
-        self.theta_ = theta0  # E_b[θ] of the point-mass prior, exactly
-        self.theta_planned_ = theta0.copy()
-        self._plan = context.plan(self.theta_, None, 0.0)
+        theta = self.theta_
+        if context.episode == 0 or self.belief_ is None or theta is None:
+            self.belief_ = prior
+            theta = np.array(context.theta0, dtype=np.float64)  # E_b[θ] of the prior, exactly
+            self.n_updates_ = 0
+        self.theta_ = theta
+        self.theta_planned_ = theta.copy()
+        self._plan = context.plan(theta, None, 0.0)
         self.plan_version_ = 1
-        self.n_updates_ = 0
         self.deformed_ = None
 
     def observe(self, obs: Observation) -> None:

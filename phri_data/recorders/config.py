@@ -5,6 +5,11 @@ Seeding: session ``i`` of a run with base seed ``s`` uses
 the hand measurement and the learner independently. The learner is not part of the seed, so
 recording ``--learner none`` and ``--learner map`` with the same seed meets the same simulated
 participants with the same noise: the comparison is paired.
+
+Campaigns: with ``episodes = K > 1`` session ``i`` becomes a campaign of K episodes with the same
+participant (drawn from ``SeedSequence([s, i])`` as a lone session's) and one learner object
+whose learnt state carries over; episode ``e > 0`` draws its noise from
+``SeedSequence([s, i, e])`` (episode 0 is the lone session's draw).
 """
 
 from __future__ import annotations
@@ -24,6 +29,8 @@ MAX_SEED = 2**63 - 1
 """Largest base seed: the ``seed`` column of sessions.parquet is int64."""
 BLOCK_S = 0.1
 """Physics block (s): the loop rolls out 100 ms at a time, so a session lasts whole blocks."""
+MAX_EPISODES = 1000
+"""Most episodes in one campaign."""
 MAX_DURATION_S = 600.0
 """Longest session (s), 40 times the studies' 15 s. The loop holds the whole session's 1 kHz
 state in memory: about 1 MB per simulated second (measured 0.8 MB/s peak RSS: 120 B of MuJoCo
@@ -55,12 +62,19 @@ class SessionConfig:
     tf_rate_hz: float = 100.0
     flush_every_s: float = 1.0
     sensor_noise_Nm: float = 0.05
+    campaign_id: str = ""
+    """The campaign this session is an episode of ("": a lone session; configs written before
+    format 1.5.0 have none)."""
+    episode: int = 0
+    """The episode's number in its campaign (0 for a lone session)."""
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able form (the MCAP config attachment)."""
         out = asdict(self)
         out["human_overrides"] = dict(self.human_overrides)
         out["learner_params"] = dict(self.learner_params)
+        if not self.campaign_id:  # a lone session's config reads as before format 1.5.0
+            del out["campaign_id"], out["episode"]
         return out
 
 
@@ -81,9 +95,12 @@ class RecordConfig:
     """Learner profile; "" = the task's study robot's (`simulation_profile`)."""
     arm: str = ""
     """Simulated arm; "" = the task's study robot's (`simulation_arm`)."""
+    episodes: int = 1
+    """Episodes per campaign (1: lone sessions); see the module docstring."""
 
     def __post_init__(self) -> None:
         check_count("sessions", self.sessions, 1, MAX_SESSIONS)
+        check_count("episodes", self.episodes, 1, MAX_EPISODES)
         check_count("seed", self.seed, 0, MAX_SEED)
         if self.duration_s is not None:
             check_duration("duration", self.duration_s)
@@ -99,7 +116,7 @@ class RecordConfig:
             raise ConfigError(f"--arm {self.arm!r}: choose one of {', '.join(ARMS)}")
 
     def session_configs(self) -> list[SessionConfig]:
-        """One SessionConfig per session, in recording order."""
+        """One SessionConfig per session (per episode of each campaign), in recording order."""
         from phri_data.learners.profiles import simulation_profile
         from phri_data.tasks import TASKS
 
@@ -109,7 +126,9 @@ class RecordConfig:
         arm = self.arm or simulation_arm(task)
         return [
             SessionConfig(
-                session_id=session_id(self.task, self.learner, self.human, self.seed, i),
+                session_id=episode_id(
+                    session_id(self.task, self.learner, self.human, self.seed, i), e, self.episodes
+                ),
                 index=i,
                 task=self.task,
                 learner=self.learner,
@@ -121,8 +140,15 @@ class RecordConfig:
                 learner_params=tuple(sorted(self.learner_params.items())),
                 profile=profile,
                 arm=arm,
+                campaign_id=(
+                    session_id(self.task, self.learner, self.human, self.seed, i)
+                    if self.episodes > 1
+                    else ""
+                ),
+                episode=e,
             )
             for i in range(self.sessions)
+            for e in range(self.episodes)
         ]
 
 
@@ -162,6 +188,23 @@ def simulated_participant(config: SessionConfig) -> str:
 def session_id(task: str, learner: str, human: str, seed: int, index: int) -> str:
     """Stable, file-name-safe session id, e.g. ``cup-map-rational-s0-0003``."""
     return f"{task}-{learner}-{human}-s{seed}-{index:04d}"
+
+
+def episode_id(campaign: str, episode: int, episodes: int) -> str:
+    """The session id of an episode: ``<campaign>-e<episode, 3 digits>`` in a campaign of
+    several episodes, the campaign's own id for a lone session."""
+    return campaign if episodes == 1 else f"{campaign}-e{episode:03d}"
+
+
+def campaigns(sessions: list[SessionConfig]) -> list[list[SessionConfig]]:
+    """Sessions grouped into campaigns in order (a lone session is a campaign of one)."""
+    out: list[list[SessionConfig]] = []
+    for cfg in sessions:
+        if cfg.campaign_id and out and out[-1][0].campaign_id == cfg.campaign_id:
+            out[-1].append(cfg)
+        else:
+            out.append([cfg])
+    return out
 
 
 def check_count(name: str, value: int, low: int, high: int) -> None:

@@ -1,10 +1,11 @@
-"""The per-session task a worker process runs: simulate, write MCAP + steps table, summarise."""
+"""The per-campaign task a worker process runs: simulate each episode (a lone session is a
+campaign of one), write its MCAP + steps table, summarise."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from phri_data.errors import PhriDataError
 from phri_data.faults import NO_FAULTS, Faults
@@ -12,6 +13,9 @@ from phri_data.recorders.config import SessionConfig
 from phri_data.store.dataset_tables import correction_rows, plan_rows
 from phri_data.store.manifest import sha256_file
 from phri_data.store.tables import write_steps_table
+
+if TYPE_CHECKING:
+    from phri_data.learners import Learner
 
 
 @dataclass(frozen=True)
@@ -30,11 +34,31 @@ class SessionOutcome:
     error: str = ""
 
 
+def record_campaign(
+    configs: list[SessionConfig], dataset_dir: Path, faults: Faults = NO_FAULTS
+) -> list[SessionOutcome]:
+    """Record the episodes of one campaign in order, the learner carried from each to the next;
+    stops at the first episode that fails (its outcome holds the error)."""
+    outcomes: list[SessionOutcome] = []
+    learner: Learner | None = None
+    for config in configs:
+        outcome, learner = record_session(config, dataset_dir, faults, learner)
+        outcomes.append(outcome)
+        if outcome.error:
+            break
+    return outcomes
+
+
 def record_session(
-    config: SessionConfig, dataset_dir: Path, faults: Faults = NO_FAULTS
-) -> SessionOutcome:
-    """Simulate one session into `dataset_dir`; returns its summary rows and file hashes.
-    ``faults``: the write stages of its MCAP and steps table (`phri_data.faults`)."""
+    config: SessionConfig,
+    dataset_dir: Path,
+    faults: Faults = NO_FAULTS,
+    learner: Learner | None = None,
+) -> tuple[SessionOutcome, Learner | None]:
+    """Simulate one session into `dataset_dir`; returns its summary rows and file hashes, and
+    its learner (None after an error) for the campaign's next episode. ``faults``: the write
+    stages of its MCAP and steps table (`phri_data.faults`); ``learner``: the previous
+    episode's."""
     from phri_data.recorders.session import run_session
     from phri_data.recorders.summary import fill_correction_forces, session_summary
 
@@ -42,7 +66,7 @@ def record_session(
     mcap_rel = f"sessions/{sid}.mcap"
     steps_rel = f"tables/steps/{sid}.parquet"
     try:
-        run = run_session(config, dataset_dir / mcap_rel, faults)
+        run = run_session(config, dataset_dir / mcap_rel, faults, learner)
         trace = run.trace
         if trace is None:
             raise PhriDataError(f"session {sid}: the loop produced no trace")
@@ -50,8 +74,8 @@ def record_session(
         summary = session_summary(run.setup, trace, run.steps, run.q_final)
         write_steps_table(dataset_dir / steps_rel, sid, run.steps, faults)
     except PhriDataError as err:
-        return SessionOutcome(session_id=sid, error=f"session {sid}: {err}")
-    return SessionOutcome(
+        return SessionOutcome(session_id=sid, error=f"session {sid}: {err}"), None
+    outcome = SessionOutcome(
         session_id=sid,
         summary=summary,
         corrections=correction_rows(sid, trace.corrections),
@@ -61,3 +85,4 @@ def record_session(
             steps_rel: sha256_file(dataset_dir / steps_rel),
         },
     )
+    return outcome, run.setup.learner

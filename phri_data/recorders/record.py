@@ -24,8 +24,8 @@ from phri_data.errors import ConfigError, RecorderError
 from phri_data.executors import make_executor
 from phri_data.faults import Faults
 from phri_data.provenance import current_provenance
-from phri_data.recorders.config import RecordConfig, SessionConfig
-from phri_data.recorders.outcome import SessionOutcome, record_session
+from phri_data.recorders.config import RecordConfig, SessionConfig, campaigns
+from phri_data.recorders.outcome import SessionOutcome, record_campaign
 from phri_data.store.dataset_tables import write_dataset_tables
 from phri_data.store.manifest import sha256_file, write_manifest
 
@@ -92,18 +92,23 @@ def record_dataset(
     total = len(sessions)
     if progress:
         progress(0, total)
-    tasks = [(cfg, out_dir, faults) for cfg in sessions]
-    for i, outcome in enumerate(runner.map_ordered(record_session_task, tasks)):
-        committer.commit(outcome)
-        if progress:
-            progress(i + 1, total)
+    tasks = [(group, out_dir, faults) for group in campaigns(sessions)]
+    done = 0
+    for outcomes in runner.map_ordered(record_campaign_task, tasks):
+        for outcome in outcomes:
+            committer.commit(outcome)
+            done += 1
+            if progress:
+                progress(done, total)
     return RecordResult(out_dir=out_dir, session_ids=ids, rows=committer.rows)
 
 
-def record_session_task(task: tuple[SessionConfig, Path, Faults]) -> SessionOutcome:
-    """One executor task: record ``task = (config, dataset_dir, faults)``."""
-    config, dataset_dir, faults = task
-    return record_session(config, dataset_dir, faults)
+def record_campaign_task(
+    task: tuple[list[SessionConfig], Path, Faults],
+) -> list[SessionOutcome]:
+    """One executor task: record ``task = (episodes of one campaign, dataset_dir, faults)``."""
+    configs, dataset_dir, faults = task
+    return record_campaign(configs, dataset_dir, faults)
 
 
 def _validate_names(sessions: Sequence[SessionConfig]) -> None:

@@ -26,6 +26,7 @@ import numpy as np
 from mujoco import rollout
 
 from phri_data.faults import NO_FAULTS, Faults
+from phri_data.learners import Learner
 from phri_data.learners.observations import interaction_sample
 from phri_data.learners.options import pending_advice
 from phri_data.recorders.config import SessionConfig
@@ -50,11 +51,15 @@ class SessionRun:
 
 
 def run_session(
-    config: SessionConfig, mcap_path: Path | None, faults: Faults = NO_FAULTS
+    config: SessionConfig,
+    mcap_path: Path | None,
+    faults: Faults = NO_FAULTS,
+    learner: Learner | None = None,
 ) -> SessionRun:
     """Simulate one session, writing its MCAP to `mcap_path` (None: write nothing, e.g. for a
-    closed-loop evaluation); returns the in-memory record. ``faults``: `phri_data.faults`."""
-    setup = build_session(config)
+    closed-loop evaluation); returns the in-memory record. ``faults``: `phri_data.faults`.
+    ``learner``: the previous episode's (`build_session`); the run's is ``run.setup.learner``."""
+    setup = build_session(config, learner)
     loop = _Loop(setup)
     if mcap_path is None:
         loop.run(NullSink())

@@ -6,6 +6,7 @@ streams, plans the human's preferred (θ*-optimal) trajectory and wires the lear
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -138,27 +139,38 @@ class SessionSetup:
         writer.close()
 
 
-def build_session(config: SessionConfig) -> SessionSetup:
-    """Resolve registries, seed the random streams and plan the human's preferred path."""
+def build_session(config: SessionConfig, learner: Learner | None = None) -> SessionSetup:
+    """Resolve registries, seed the random streams and plan the human's preferred path.
+
+    ``learner``: the previous episode's learner of the campaign (``config.episode > 0``), whose
+    learnt state carries over; None builds a fresh one from the registry."""
     task = TASKS.get(config.task)
     check_session_duration(config, task)
-    learner = make_learner(config.learner, dict(config.learner_params))
+    if learner is None:
+        learner = make_learner(config.learner, dict(config.learner_params))
     if not learner.applies_to(task.kind):
         raise RecorderError(
             f"learner {config.learner!r} does not apply to {task.kind} task {config.task!r}"
         )
-    human_rng, sensor_rng, hand_rng, learner_rng = (
-        np.random.default_rng(s)
-        for s in np.random.SeedSequence([config.seed, config.index]).spawn(4)
-    )
+    base = np.random.SeedSequence([config.seed, config.index]).spawn(4)
+    participant_rng = np.random.default_rng(base[0])
+    streams = base
+    if config.episode:  # the same participant, the episode's own noise
+        streams = np.random.SeedSequence([config.seed, config.index, config.episode]).spawn(4)
+    rngs = [np.random.default_rng(s) for s in streams]
+    if config.episode == 0:  # a lone session's human draws its person and its noise in turn
+        rngs[0] = participant_rng
+    human_rng, sensor_rng, hand_rng, learner_rng = rngs
     human = HUMANS.get(config.human)(**dict(config.human_overrides))
     if config.vary_participants:
-        params = sample_participant(human.params, human_rng)
+        params = sample_participant(human.params, participant_rng)
         human = HUMANS.get(config.human)(**params.to_dict())
     if task.kind == "sequential":  # the person advises the option learner, hands off
         human = HandsOff(human)
     kinematics = ArmKinematics()
     context = build_learner_context(task, kinematics, config.profile)
+    if config.episode:
+        context = dataclasses.replace(context, episode=config.episode)
     optimal = context.plan(np.asarray(task.theta_star, dtype=np.float64), None, 0.0)
     human.reset(human_preferred_path(task, kinematics, optimal), human_rng)
     learner.reset(context, learner_rng)

@@ -172,10 +172,20 @@ def executed_waypoints(steps: list[StepBlock], q_final: Array, grid_t_s: Array) 
     return q[np.clip(idx, 0, len(q) - 1)]
 
 
+def goal_position(setup: SessionSetup) -> Array:
+    """The task's goal EE position (3,) m, world: a collaborative task's Cartesian goal, else
+    the EE position of the goal configuration."""
+    goal = getattr(setup.task, "goal_pos_world_m", None)
+    if goal is not None:
+        return np.asarray(goal, dtype=np.float64)
+    return setup.kinematics.ee_position(np.asarray(setup.task.goal_q_rad, dtype=np.float64))
+
+
 def session_summary(
     setup: SessionSetup, trace: SessionTrace, steps: list[StepBlock], q_final: Array
 ) -> dict[str, Any]:
-    """One sessions.parquet row: ids, human parameters, θ's and the §8 metric columns."""
+    """One sessions.parquet row: ids, human parameters, θ's and the metric columns
+    (`phri_data.metrics`)."""
     task, ctx = setup.task, setup.context
     theta_star = np.asarray(task.theta_star, dtype=np.float64)
     grid = np.asarray(task.waypoint_times_s(), dtype=np.float64)
@@ -201,6 +211,8 @@ def session_summary(
         "study": None,
         "condition": cfg.learner,
         "attempt": None,
+        "campaign_id": cfg.campaign_id or None,
+        "episode": cfg.episode if cfg.campaign_id else None,
         "human_params_json": json.dumps(setup.human.params_dict(), sort_keys=True),
         "config_json": json.dumps(cfg.to_dict(), sort_keys=True),
         "feature_names": list(task.feature_names),
@@ -223,5 +235,9 @@ def session_summary(
         "theta_l2": metrics.theta_l2(theta_final, theta_star),
         "weight_path": metrics.weight_path(theta_hist),
         "undo_count": metrics.undo_count(theta_hist, theta_star),
+        "episode_return": metrics.episode_return(theta_star, phi_exec),
+        "final_distance": metrics.final_distance(
+            steps[0].ee_pos_world_m[0], steps[-1].ee_pos_world_m[-1], goal_position(setup)
+        ),
     }
     return row

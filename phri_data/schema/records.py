@@ -21,7 +21,7 @@ from phri_data.errors import SchemaError
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 
-FORMAT_VERSION: Final = "1.4.0"
+FORMAT_VERSION: Final = "1.5.0"
 """Semver of the on-disk dataset format (docs/format.md). 1.1.0: ``dataset.json`` may hold
 ``provenance`` (package versions, `phri_data.provenance`); 1.2.0: a session config may hold
 ``profile`` (the learner profile; absent: ``dense``); 1.3.0: ``sessions.parquet`` has the

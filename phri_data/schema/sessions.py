@@ -14,6 +14,11 @@ method letter, ``A``/``B``; ``optimal`` for a reference demonstration) and ``att
 Simulation: the sampled participant (`phri_data.recorders.config.simulated_participant`),
 ``study`` null, ``condition`` the learner, ``attempt`` null. Datasets of format 1.2.0 and
 older lack these four columns; readers treat them as null.
+
+Campaigns (*added in 1.5.0*): the episodes of one campaign (``phri record --episodes K``, the
+same participant and one learner whose learnt state carries over from episode to episode) share
+``campaign_id`` and are numbered by ``episode`` (0, 1, …, K − 1); both are null for a lone
+session and in older datasets.
 """
 
 from __future__ import annotations
@@ -36,6 +41,8 @@ SESSIONS_SCHEMA: Final = pa.schema(
         ("study", pa.string()),
         ("condition", pa.string()),
         ("attempt", pa.int64()),
+        ("campaign_id", pa.string()),
+        ("episode", pa.int64()),
         ("human_params_json", pa.string()),
         ("config_json", pa.string()),
         ("feature_names", pa.list_(pa.string())),
@@ -58,5 +65,7 @@ SESSIONS_SCHEMA: Final = pa.schema(
         ("theta_l2", pa.float64()),
         ("weight_path", pa.float64()),
         ("undo_count", pa.int64()),
+        ("episode_return", pa.float64()),
+        ("final_distance", pa.float64()),
     ]
 )

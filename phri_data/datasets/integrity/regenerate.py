@@ -7,13 +7,13 @@ interaction samples (`interaction_samples`, the definition the session loop used
 them through a `SessionTrace` with the logged θ̂ history gives the corrections exactly as
 recorded; `session_summary` gives the sessions row. So the steps table, ``corrections.parquet``
 and ``plans.parquet`` rows come out identical to the recorder's, and so does every sessions
-column except three:
+column except four:
 
-``task_cost``, ``efficiency_cost`` and ``regret`` score the executed waypoints, whose last one is
-the arm's state *after* the final 1 ms physics step; that state is not in the MCAP. It is
-extrapolated one step from the last sample (q + q̇·dt), so these three can differ from the
-recorder's in the last digits. When an earlier sessions row of the session holds finite values
-for them, `session_rows` keeps those (``old_row``).
+``task_cost``, ``efficiency_cost``, ``regret`` and ``episode_return`` score the executed
+waypoints, whose last one is the arm's state *after* the final 1 ms physics step; that state is
+not in the MCAP. It is extrapolated one step from the last sample (q + q̇·dt), so these four can
+differ from the recorder's in the last digits. When an earlier sessions row of the session holds
+finite values for them, `session_rows` keeps those (``old_row``).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import pyarrow as pa
 from phri_data.errors import DatasetError, PhriDataError
 from phri_data.store.mcapfile.decode import DecodedSession
 
-FINAL_STATE_COLUMNS: Final = ("task_cost", "efficiency_cost", "regret")
+FINAL_STATE_COLUMNS: Final = ("task_cost", "efficiency_cost", "regret", "episode_return")
 """sessions.parquet columns that depend on the unrecorded final state (see module docstring)."""
 
 

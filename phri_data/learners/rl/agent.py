@@ -42,7 +42,7 @@ the units of β r_human.
   bound's centre α â_h), otherwise argmax_a Q.
 Knox & Stone anneal the human weight over episodes: in a campaign of episodes
 (`LearnerContext.episode`) the learners multiply β by ``human_weight_decay``^episode and keep
-the Q function (`GPQAgent.new_episode`); a lone session is one episode with the weights constant.
+the Q function (`GPQAgent.start_episode`); a lone session is one episode with the weights constant.
 
 Defaults: β = 0.005 N⁻² (0.005·(20 N)² = 2 per step, the task reward 2 m from the goal), γ = 0.9 (a
 horizon of ~1 s at dt = 0.1 s), η = learning_rate = 0.5, α = 1.0 (range [−1, 10]; α < 0 makes the
@@ -194,21 +194,11 @@ class GPQAgent:
         self.predictor.reset()
         self._clear()
 
-    def new_episode(self, rng: np.random.Generator, settings: GPQSettings) -> None:
-        """Start another episode with what was learnt: the Q function (GP dictionary) and the
-        reward mean stay; ``settings`` replace the old (e.g. an annealed β), the filter is at
-        rest and there is no previous transition; draws come from rng from now on."""
-        steps, mean = self.n_steps_, self.reward_mean_
-        self.settings = settings
-        self._rng = rng
-        self.predictor.reset()
-        self._clear()
-        self.n_steps_, self.reward_mean_ = steps, mean
-
     def start_episode(self, rng: np.random.Generator) -> None:
         """Start a new episode keeping what was learnt (GP, running reward mean, step count):
         the filter restarts at rest and the next step has no previous transition to learn
-        from; draws come from rng from now on."""
+        from; draws come from rng from now on. (A caller may replace ``settings`` before, e.g.
+        with an annealed β.)"""
         self._rng = rng
         self.predictor.reset()
         self._z_prev = None

@@ -23,11 +23,18 @@ Parameters (keywords; numbers may be given as text): combine = "reward-shaping",
 gamma = 0.9, learning_rate = 0.5, alpha = 1.0, lam = 2.0, sigma_min_N = 0.5 N, levels = 3, epsilon
 = 0.1, share_probability = 0.5, budget = 100, novelty_tol = 0.05, signal_std = 5, noise_std = 1
 (see `GPQSettings`), coast_steps = 2, max_speed_m_s = 0.5 m/s and min_height_m = 0.05 m (see
-`ImpedanceReference`). The force limit is the task's ``max_robot_force_N`` (30 N, per axis).
+`ImpedanceReference`), human_weight_decay = 1 (β of episode e is β·decay^e, Knox & Stone's
+annealing over episodes; 1: none). The force limit is the task's ``max_robot_force_N`` (30 N,
+per axis).
+
+Episodes. `reset` with ``context.episode > 0`` keeps the Q function (GP dictionary, reward
+mean) and starts the episode with the filter at rest; ``episode_return_`` sums the shaped reward
+r_task − β‖a_h‖² of the episode so far.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -97,9 +104,15 @@ class CollaborativeRLLearner:
         coast_steps: int | str = 2,
         max_speed_m_s: Number = 0.5,
         min_height_m: Number = 0.05,
+        human_weight_decay: Number = 1.0,
         **gpq_params: Any,
     ) -> None:
         self.coast_steps = as_int(self.name, "coast_steps", coast_steps)
+        self.human_weight_decay = as_float(self.name, "human_weight_decay", human_weight_decay)
+        if not 0 < self.human_weight_decay <= 1:
+            raise LearnerError(
+                f"{self.name}: human_weight_decay must be in (0, 1], got {human_weight_decay!r}"
+            )
         self.max_speed_m_s = as_float(self.name, "max_speed_m_s", max_speed_m_s)
         self.min_height_m = as_float(self.name, "min_height_m", min_height_m)
         if not 1 <= self.coast_steps <= MAX_COAST_STEPS:
@@ -130,6 +143,11 @@ class CollaborativeRLLearner:
         self._plan: Trajectory | None = None
         self._last_t: float | None = None
         self.last_action_ = np.zeros(3)
+        self.episode_ = 0
+        self.episode_return_ = 0.0
+        """Shaped return Σ r_task − β‖a_h‖² of the episode so far (the low level's reward)."""
+        self.last_episode_return_ = 0.0
+        """``episode_return_`` of the previous episode (read by `hierarchical`'s PoWER)."""
 
     def applies_to(self, task_kind: str) -> bool:
         return task_kind == "collaborative"
@@ -148,11 +166,19 @@ class CollaborativeRLLearner:
         self.task_ = task
         if self._kinematics is None:
             self._kinematics = ArmKinematics()
-        self.settings = gpq_settings(
+        settings = gpq_settings(
             self.name, float(task.max_robot_force_N), float(task.rl_dt_s), **self._gpq_params
         )
-        self.agent_ = GPQAgent(self.settings)
-        self.agent_.reset(rng)
+        self.episode_ = context.episode
+        if context.episode > 0 and self.agent_ is not None:
+            decay = self.human_weight_decay**context.episode
+            self.settings = dataclasses.replace(settings, beta=settings.beta * decay)
+            self.agent_.settings = self.settings
+            self.agent_.start_episode(rng)
+        else:
+            self.settings = settings
+            self.agent_ = GPQAgent(self.settings)
+            self.agent_.reset(rng)
         self._reference = ImpedanceReference(
             task,
             self._kinematics,
@@ -166,10 +192,19 @@ class CollaborativeRLLearner:
         self.deformed_ = None
         self._last_t = None
         self.last_action_ = np.zeros(3)
-        self._reset_high_level(task, rng)
+        self.last_episode_return_ = self.episode_return_
+        self.episode_return_ = 0.0
+        self._reset_high_level(task, rng, context.episode)
 
-    def _reset_high_level(self, task: CollaborativeTask, rng: np.random.Generator) -> None:
+    def _reset_high_level(
+        self, task: CollaborativeTask, rng: np.random.Generator, episode: int
+    ) -> None:
         """Hook for `hierarchical` (runs after the low level is reset)."""
+
+    def _low_level_on(self) -> bool:
+        """Whether the low level learns and acts this episode (`hierarchical`: not during its
+        high-level episodes)."""
+        return True
 
     def _robot_force(self, t_s: float, state: Array, a_low: Array) -> Array:
         """The force sent to the virtual model given the low-level action (gp-q: itself)."""
@@ -200,7 +235,9 @@ class CollaborativeRLLearner:
         p, _, jac = kin.pose_and_jacobian(q)
         state = np.concatenate([p, jac[:3] @ qd])
         a_h = wrench[:3]
-        a_low = agent.step(state, a_h, task.r_task(state))
+        r_task = task.r_task(state)
+        self.episode_return_ += r_task - self.settings.beta * float(a_h @ a_h)
+        a_low = agent.step(state, a_h, r_task) if self._low_level_on() else np.zeros(3)
         self.last_action_ = np.asarray(self._robot_force(float(obs.t_s), state, a_low))
         self._plan = reference.advance(float(obs.t_s), q, state, self.last_action_ + a_h)
         self.plan_version_ += 1
@@ -224,6 +261,8 @@ class CollaborativeRLLearner:
             "max_speed_m_s": self.max_speed_m_s,
             "min_height_m": self.min_height_m,
             "theta": None if self.theta_ is None else [float(v) for v in self.theta_],
+            "episode": self.episode_,
+            "human_weight_decay": self.human_weight_decay,
             "robot_force_N": [float(v) for v in self.last_action_],
         }
         if self.agent_ is not None:

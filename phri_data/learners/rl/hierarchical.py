@@ -7,7 +7,8 @@ nominal EE path. The robot tracks it with the force a_DMP = K_r (y(t) − p) + D
 K_r = ``kp_N_per_m`` = 100 N/m, D_r = ``kd_Ns_per_m`` = 10 N·s/m (with the virtual M = 2 kg,
 D = 20 N·s/m: ζ ≈ 1.1), each axis clipped to ±max_robot_force_N (30 N).
 
-Episodes. A session is one episode and `reset` clears all learnt state, so PoWER (Kober & Peters
+Episodes. In the first episode (a lone session, or episode 0 of a campaign) `reset` clears all
+learnt state and PoWER (Kober & Peters
 2009; `power_optimise`: 30 iterations × 8 rollouts, importance sampling over the best 10,
 exploration σ = ``sigma`` = 30 in DMP weight units: a largest path change of 3–11 cm, median 6 cm,
 on transport) runs inside `reset`, on simulated rollouts of the task's own point-mass model:
@@ -19,6 +20,15 @@ The session's simulated human (e.g. `rational`: thresholds, delay, noise, fatigu
 that model; the low level adapts to the real one online. The rollouts draw from the learner's
 generator before the low level does.
 
+Learning over episodes (the framework's Algorithm 1, with the human in the loop). In a campaign
+(`LearnerContext.episode`), the first ``high_level_episodes`` = H₁ episodes are PoWER rollouts
+on the simulated arm with the simulated human: each executes the DMP weights θ + ε, ε ~ N(0,
+σ² I) drawn at its reset, with the low level off (a_q = 0, no GP update), and the next reset
+adds (θ + ε, the episode's shaped return) to PoWER's memory and updates θ (`power_step`, the
+same importance-sampled update over the best ``n_best``). The later episodes execute θ with the
+GP-Q low level on, its Q function carried from episode to episode. H₁ = 0 (the default) gives
+the lone-session behaviour in every episode, with the low level carried.
+
 Low level. The `gp-q` core (every default of `phri_data.learners.rl.agent`) chooses a_q inside
 its prediction-based bound [α â_h − λσ, α â_h + λσ]; the force sent to the virtual model is
 a_r = clip(a_DMP + a_q, ±max_robot_force_N) per axis (the bound constrains a_q; the agent's
@@ -26,7 +36,7 @@ a_r = clip(a_DMP + a_q, ±max_robot_force_N) per axis (the bound constrains a_q;
 
 ``theta_`` = [1, β], the fixed trade-off (not learnt). Parameters: those of `gp-q`, plus
 tau_fraction = 0.8, n_basis = 10, sigma = 30, n_iterations = 30, rollouts_per_iteration = 8,
-n_best = 10, kp_N_per_m = 100, kd_Ns_per_m = 10.
+n_best = 10, kp_N_per_m = 100, kd_Ns_per_m = 10, high_level_episodes = 0.
 """
 
 from __future__ import annotations
@@ -40,7 +50,7 @@ from phri_data.errors import LearnerError
 from phri_data.learners.rl.dmp import DMP
 from phri_data.learners.rl.gp_q import CollaborativeRLLearner, Number
 from phri_data.learners.rl.params import as_float, as_int
-from phri_data.learners.rl.power import PoWERResult, power_optimise
+from phri_data.learners.rl.power import PoWERResult, power_optimise, power_step
 from phri_data.tasks.collaborative import CollaborativeTask, impedance_step
 
 Array = NDArray[np.float64]
@@ -53,6 +63,8 @@ about 1–4 m, past the arm's reach."""
 MAX_KP_N_PER_M, MAX_KD_NS_PER_M = 1e4, 1e3
 """Tracking gains (N/m, N·s/m) up to the simulated humans' spring and damper limits; the force
 is clipped to ±30 N anyway."""
+MAX_HIGH_LEVEL_EPISODES = 1000
+"""Most high-level PoWER episodes (the campaign bound)."""
 MAX_COUNTS = {"n_basis": 100, "n_iterations": 1000, "rollouts_per_iteration": 100, "n_best": 1000}
 """Integer settings' upper bounds: PoWER runs n_iterations × rollouts_per_iteration rollouts in
 `reset` (the default 30 × 8 takes ~0.5 s, the bound ~200 s); n_basis DMP weights per axis."""
@@ -92,6 +104,7 @@ class HierarchicalLearner(CollaborativeRLLearner):
         n_best: int | str = 10,
         kp_N_per_m: Number = 100.0,
         kd_Ns_per_m: Number = 10.0,
+        high_level_episodes: int | str = 0,
         **params: Any,
     ) -> None:
         super().__init__(**params)
@@ -104,6 +117,12 @@ class HierarchicalLearner(CollaborativeRLLearner):
         self.n_best = as_int(n, "n_best", n_best)
         self.kp_N_per_m = as_float(n, "kp_N_per_m", kp_N_per_m)
         self.kd_Ns_per_m = as_float(n, "kd_Ns_per_m", kd_Ns_per_m)
+        self.high_level_episodes = as_int(n, "high_level_episodes", high_level_episodes)
+        if not 0 <= self.high_level_episodes <= MAX_HIGH_LEVEL_EPISODES:
+            raise LearnerError(
+                f"{n}: high_level_episodes must be in [0, {MAX_HIGH_LEVEL_EPISODES}], "
+                f"got {high_level_episodes!r}"
+            )
         if not MIN_TAU_FRACTION <= self.tau_fraction <= 10.0:
             raise LearnerError(
                 f"{n}: tau_fraction must be in [{MIN_TAU_FRACTION}, 10], got {tau_fraction!r}"
@@ -122,11 +141,24 @@ class HierarchicalLearner(CollaborativeRLLearner):
                 raise LearnerError(f"{n}: {key} must be in [1, {top}], got {getattr(self, key)!r}")
         self.dmp_: DMP | None = None
         self.weights_: Array | None = None
+        """The DMP weights (n_basis, 3) executed this episode."""
+        self.mean_weights_: Array | None = None
+        """PoWER's current θ (n_basis, 3); ``weights_`` minus this episode's exploration."""
         self.power_: PoWERResult | None = None
+        self.high_level_ = False
+        """Whether this episode is a high-level PoWER rollout (low level off)."""
+        self._rollouts: tuple[list[Array], list[float]] = ([], [])
         self._ref_pos = np.zeros((0, 3))
+        self._start_pos = np.zeros(3)
+        self._goal_pos = np.zeros(3)
         self._ref_vel = np.zeros((0, 3))
 
-    def _reset_high_level(self, task: CollaborativeTask, rng: np.random.Generator) -> None:
+    def _reset_high_level(
+        self, task: CollaborativeTask, rng: np.random.Generator, episode: int
+    ) -> None:
+        if episode > 0 and self.mean_weights_ is not None and self.weights_ is not None:
+            self._next_episode(rng, episode)
+            return
         n_samples = task.n_steps + 1
         self.dmp_ = DMP(
             self.tau_fraction * task.duration_s, task.rl_dt_s, n_samples, n_basis=self.n_basis
@@ -150,8 +182,37 @@ class HierarchicalLearner(CollaborativeRLLearner):
             rollouts_per_iteration=self.rollouts_per_iteration,
             n_best=self.n_best,
         )
-        self.weights_ = self.power_.theta
-        self._ref_pos, self._ref_vel = dmp.rollout(self.weights_, start[:3], goal)
+        self.mean_weights_ = self.power_.theta
+        self._rollouts = ([], [])
+        self._start_pos, self._goal_pos = start[:3], goal
+        self._execute(rng, episode)
+
+    def _next_episode(self, rng: np.random.Generator, episode: int) -> None:
+        """PoWER's update from the last episode if it was a rollout, then this episode's."""
+        if self.high_level_ and self.mean_weights_ is not None and self.weights_ is not None:
+            thetas, returns = self._rollouts
+            thetas.append(self.weights_.copy())
+            returns.append(self.last_episode_return_)
+            self.mean_weights_, kept, kept_returns = power_step(
+                self.mean_weights_, thetas, returns, n_best=self.n_best
+            )
+            self._rollouts = (kept, kept_returns)
+        self._execute(rng, episode)
+
+    def _execute(self, rng: np.random.Generator, episode: int) -> None:
+        """Choose this episode's DMP weights (θ, plus exploration on a rollout) and path."""
+        if self.dmp_ is None or self.mean_weights_ is None:
+            raise LearnerError(f"learner {self.name!r} used before reset()")
+        self.high_level_ = episode < self.high_level_episodes
+        self.weights_ = self.mean_weights_.copy()
+        if self.high_level_:
+            self.weights_ += rng.normal(0.0, self.sigma, size=self.weights_.shape)
+        self._ref_pos, self._ref_vel = self.dmp_.rollout(
+            self.weights_, self._start_pos, self._goal_pos
+        )
+
+    def _low_level_on(self) -> bool:
+        return not self.high_level_
 
     def _model_returns(
         self, task: CollaborativeTask, start: Array, ref_pos: Array, ref_vel: Array
@@ -217,5 +278,8 @@ class HierarchicalLearner(CollaborativeRLLearner):
             "n_best": self.n_best,
             "initial_return": None if self.power_ is None else self.power_.initial_return,
             "final_return": None if self.power_ is None else self.power_.final_return,
+            "high_level_episodes": self.high_level_episodes,
+            "high_level": self.high_level_,
+            "episode_rollouts": len(self._rollouts[0]),
         }
         return out

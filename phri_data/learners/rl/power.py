@@ -78,14 +78,9 @@ def power_optimise(
         history.extend(float(v) for v in j)
         memory_theta.extend(trials)
         memory_return.extend(float(v) for v in j)
-        order = np.argsort(-np.asarray(memory_return), kind="stable")[:n_best]
-        memory_theta = [memory_theta[i] for i in order]
-        memory_return = [memory_return[i] for i in order]
-        best = np.asarray(memory_return)
-        spread = float(best[0] - best[-1])
-        weights = np.exp(h * (best - best[0]) / spread) if spread > 0 else np.ones(len(best))
-        eps = np.asarray(memory_theta) - theta
-        theta = theta + np.tensordot(weights, eps, axes=1) / float(weights.sum())
+        theta, memory_theta, memory_return = power_step(
+            theta, memory_theta, memory_return, n_best=n_best, h=h
+        )
     final = float(_returns(returns_of, theta[None])[0])
     history.append(final)
     return PoWERResult(
@@ -95,6 +90,27 @@ def power_optimise(
         returns=np.asarray(history),
         n_rollouts=len(history),
     )
+
+
+def power_step(
+    theta: Array,
+    memory_theta: list[Array],
+    memory_return: list[float],
+    *,
+    n_best: int = 10,
+    h: float = 10.0,
+) -> tuple[Array, list[Array], list[float]]:
+    """One PoWER update of θ from the rollouts seen so far (parameters, returns): keeps the
+    ``n_best`` best (stable order) and returns the new θ with the kept memory."""
+    order = np.argsort(-np.asarray(memory_return), kind="stable")[:n_best]
+    kept_theta = [memory_theta[i] for i in order]
+    kept_return = [memory_return[i] for i in order]
+    best = np.asarray(kept_return)
+    spread = float(best[0] - best[-1])
+    weights = np.exp(h * (best - best[0]) / spread) if spread > 0 else np.ones(len(best))
+    eps = np.asarray(kept_theta) - theta
+    updated: Array = theta + np.tensordot(weights, eps, axes=1) / float(weights.sum())
+    return updated, kept_theta, kept_return
 
 
 def _returns(returns_of: Callable[[Array], Array], thetas: Array) -> Array:
