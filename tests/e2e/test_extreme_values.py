@@ -67,7 +67,7 @@ CHEAP = {"hierarchical": ("n_iterations=1", "rollouts_per_iteration=2")}
 SESSION_S = "2"
 """Simulated seconds of a legal `record` run: long enough for one correction on cup."""
 
-OBJECTIVE_TASK, COLLABORATIVE_TASK = "cup", "transport"
+OBJECTIVE_TASK, COLLABORATIVE_TASK, SEQUENTIAL_TASK = "cup", "transport", "tabletop"
 SHARED_DATASETS = Path(
     os.environ.get(
         "PHRI_SHARED_DATASETS", Path(__file__).resolve().parents[2].parent / "shared/datasets"
@@ -130,7 +130,9 @@ def key_value_flags() -> list[tuple[tuple[str, ...], str]]:
 def _applies(learner: str) -> str:
     """A task the learner runs on."""
     probe = LEARNERS.get(learner)()
-    return OBJECTIVE_TASK if probe.applies_to("objective") else COLLABORATIVE_TASK
+    kinds = {"objective": OBJECTIVE_TASK, "collaborative": COLLABORATIVE_TASK}
+    kinds["sequential"] = SEQUENTIAL_TASK
+    return next(task for kind, task in kinds.items() if probe.applies_to(kind))
 
 
 def key_value_cases() -> list[tuple[tuple[str, ...], str, str, str]]:
