@@ -77,6 +77,9 @@ outweighs the task reward (~2) a thousandfold, and β r_human stays finite."""
 MIN_GP_STD, MAX_GP_STD = 1e-3, 1e3
 """Range of the GP's signal_std and noise_std (units of Q, a return of O(10)): squared, they
 stay far from float64 underflow and overflow in the kernel matrix."""
+MIN_NOVELTY_TOL = 1e-6
+"""Smallest ALD threshold of a learner's GP (fraction of σ_f²): below it near-duplicate states
+join the dictionary over a long run and K_DD turns singular in float64 (NaN targets)."""
 
 
 @dataclass(frozen=True)
@@ -119,6 +122,7 @@ class GPQSettings:
         _in(name, "dt_s", self.dt_s, 0.0, 10.0)
         _in(name, "signal_std", self.signal_std, MIN_GP_STD, MAX_GP_STD, low_open=False)
         _in(name, "noise_std", self.noise_std, MIN_GP_STD, MAX_GP_STD, low_open=False)
+        _in(name, "novelty_tol", self.novelty_tol, MIN_NOVELTY_TOL, 1.0, low_open=False)
         if (
             isinstance(self.levels, bool)
             or not isinstance(self.levels, int)

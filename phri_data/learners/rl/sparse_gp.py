@@ -31,7 +31,7 @@ k(x, x') = σ_f² exp(−½ Σ_d ((x_d − x'_d)/ℓ_d)²). Defaults: σ_f = ``s
 from __future__ import annotations
 
 import math
-from typing import Any, Final
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,10 +40,6 @@ from phri_data.errors import LearnerError
 
 Array = NDArray[np.float64]
 
-
-MIN_NOVELTY_TOL: Final = 1e-6
-"""Smallest ALD threshold (fraction of σ_f²): below it near-duplicate inputs join the
-dictionary and K_DD is singular in float64 (the update's γ then loses every digit)."""
 
 class SparseOnlineGP:
     """Budgeted sparse online GP regression (see the module docstring for every default)."""
@@ -66,10 +62,8 @@ class SparseOnlineGP:
                 raise LearnerError(f"sparse GP {name} must be > 0, got {value!r}")
         if isinstance(budget, bool) or not isinstance(budget, int) or not 2 <= budget <= 5000:
             raise LearnerError(f"sparse GP budget must be an integer in [2, 5000], got {budget!r}")
-        if not (math.isfinite(novelty_tol) and MIN_NOVELTY_TOL <= novelty_tol < 1.0):
-            raise LearnerError(
-                f"sparse GP novelty_tol must be in [{MIN_NOVELTY_TOL:g}, 1), got {novelty_tol!r}"
-            )
+        if not (math.isfinite(novelty_tol) and 0.0 < novelty_tol < 1.0):
+            raise LearnerError(f"sparse GP novelty_tol must be in (0, 1), got {novelty_tol!r}")
         if (
             isinstance(refresh_every, bool)
             or not isinstance(refresh_every, int)
