@@ -22,6 +22,19 @@ SHARED_DATASETS = Path(
 )
 
 
+SPREAD_FILES = frozenset({"test_extreme_values.py"})
+"""Test files whose tests the two xdist workers share (thousands of independent CLI cases behind
+one cheap module fixture); every other file runs on one worker, so that its module fixtures
+are built once (``--dist loadgroup``, README)."""
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Group each test with its file for ``--dist loadgroup``, except the `SPREAD_FILES`."""
+    for item in items:
+        if item.path.name not in SPREAD_FILES:
+            item.add_marker(pytest.mark.xdist_group(item.path.relative_to(REPO_ROOT).as_posix()))
+
+
 @pytest.fixture(scope="session")
 def shared_datasets() -> Path:
     """The folder holding iact_corl2017/ and iact_hri2018/ (skips if absent)."""
