@@ -274,7 +274,7 @@ def check(outcome: Outcome, work: Path, names: tuple[str, ...], value: str) -> N
     assert not written, f"refused, yet wrote {written[:5]}: {what}"
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")  # once per xdist worker, which share this file
 def fx(tmp_path_factory: pytest.TempPathFactory) -> Fixtures:
     root = tmp_path_factory.mktemp("extreme")
     dataset = root / "ds"
