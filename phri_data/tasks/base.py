@@ -223,3 +223,31 @@ def ee_pose_tuple(
         (float(pos[0]), float(pos[1]), float(pos[2])),
         (float(quat[0]), float(quat[1]), float(quat[2]), float(quat[3])),
     )
+
+
+def table_scene(
+    kinematics: ArmKinematics,
+    start_q_rad: tuple[float, ...],
+    goal_q_rad: tuple[float, ...],
+    human_center_world_m: tuple[float, float, float],
+    *,
+    keepout_center_world_m: tuple[float, float, float] | None = None,
+    keepout_radius_m: float = 0.0,
+    goal_pos_world_m: tuple[float, float, float] | None = None,
+) -> Scene:
+    """The `Scene` of a task on the table (z = `TABLE_HEIGHT_WORLD_M`): its start and goal EE
+    poses by forward kinematics of the joint configurations (rad), the human, an optional
+    keep-out disc (m) and Cartesian goal (m), world frame."""
+    start_pos, start_quat = ee_pose_tuple(kinematics, start_q_rad)
+    goal_pos, goal_quat = ee_pose_tuple(kinematics, goal_q_rad)
+    return Scene(
+        table_height_world_m=TABLE_HEIGHT_WORLD_M,
+        keepout_center_world_m=keepout_center_world_m,
+        keepout_radius_m=keepout_radius_m,
+        human_center_world_m=human_center_world_m,
+        start_ee_pos_world_m=start_pos,
+        start_ee_quat_world_xyzw=start_quat,
+        goal_ee_pos_world_m=goal_pos,
+        goal_ee_quat_world_xyzw=goal_quat,
+        goal_pos_world_m=goal_pos_world_m,
+    )

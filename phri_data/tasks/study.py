@@ -61,12 +61,11 @@ from phri_data.robot.description import STUDY_JOINT_OFFSET_RAD
 from phri_data.robot.kinematics import ArmKinematics
 from phri_data.tasks import features as feat
 from phri_data.tasks.base import (
-    TABLE_HEIGHT_WORLD_M,
     Array,
     Scene,
     check_task_fields,
-    ee_pose_tuple,
     n_waypoints_of,
+    table_scene,
     theta_array,
 )
 
@@ -190,17 +189,13 @@ class StudyTask:
             keepout = self.laptop_center_world_m
         elif "human" in self.feature_names:
             keepout = self.human_center_world_m
-        start_pos, start_quat = ee_pose_tuple(kinematics, self.start_q_rad)
-        goal_pos, goal_quat = ee_pose_tuple(kinematics, self.goal_q_rad)
-        return Scene(
-            table_height_world_m=TABLE_HEIGHT_WORLD_M,
+        return table_scene(
+            kinematics,
+            self.start_q_rad,
+            self.goal_q_rad,
+            self.human_center_world_m,
             keepout_center_world_m=keepout,
             keepout_radius_m=self.keepout_radius_m,
-            human_center_world_m=self.human_center_world_m,
-            start_ee_pos_world_m=start_pos,
-            start_ee_quat_world_xyzw=start_quat,
-            goal_ee_pos_world_m=goal_pos,
-            goal_ee_quat_world_xyzw=goal_quat,
         )
 
 

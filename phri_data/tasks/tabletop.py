@@ -62,12 +62,11 @@ from phri_data.errors import TaskError
 from phri_data.robot.description import N_JOINTS
 from phri_data.robot.kinematics import ArmKinematics
 from phri_data.tasks.base import (
-    TABLE_HEIGHT_WORLD_M,
     Array,
     Scene,
     check_task_fields,
-    ee_pose_tuple,
     n_waypoints_of,
+    table_scene,
     theta_array,
 )
 from phri_data.tasks.features import HUMAN_CENTER_WORLD_M, check_waypoints
@@ -303,18 +302,7 @@ class TabletopTask:
 
     def scene(self, kinematics: ArmKinematics) -> Scene:
         """Table plane, the human, and home as start and goal EE pose."""
-        start_pos, start_quat = ee_pose_tuple(kinematics, self.start_q_rad)
-        goal_pos, goal_quat = ee_pose_tuple(kinematics, self.goal_q_rad)
-        return Scene(
-            table_height_world_m=TABLE_HEIGHT_WORLD_M,
-            keepout_center_world_m=None,
-            keepout_radius_m=0.0,
-            human_center_world_m=HUMAN_CENTER_WORLD_M,
-            start_ee_pos_world_m=start_pos,
-            start_ee_quat_world_xyzw=start_quat,
-            goal_ee_pos_world_m=goal_pos,
-            goal_ee_quat_world_xyzw=goal_quat,
-        )
+        return table_scene(kinematics, self.start_q_rad, self.goal_q_rad, HUMAN_CENTER_WORLD_M)
 
 
 def _event(state: TableState, event: str, name: str) -> TableState:

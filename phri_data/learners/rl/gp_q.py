@@ -153,19 +153,8 @@ class CollaborativeRLLearner:
         return task_kind == "collaborative"
 
     def reset(self, context: LearnerContext, rng: np.random.Generator) -> None:
-        if context.task_kind != "collaborative":
-            raise LearnerError(
-                f"learner {self.name!r} applies to collaborative tasks only, got "
-                f"{context.task_kind} task {context.task_name!r}"
-            )
-        task = TASKS.get(context.task_name)
-        if not isinstance(task, CollaborativeTask):
-            raise LearnerError(
-                f"{self.name}: task {context.task_name!r} is not a CollaborativeTask"
-            )
+        task = self._collaborative_task(context)
         self.task_ = task
-        if self._kinematics is None:
-            self._kinematics = ArmKinematics()
         settings = gpq_settings(
             self.name, float(task.max_robot_force_N), float(task.rl_dt_s), **self._gpq_params
         )
@@ -179,14 +168,7 @@ class CollaborativeRLLearner:
             self.settings = settings
             self.agent_ = GPQAgent(self.settings)
             self.agent_.reset(rng)
-        self._reference = ImpedanceReference(
-            task,
-            self._kinematics,
-            coast_steps=self.coast_steps,
-            max_speed_m_s=self.max_speed_m_s,
-            min_height_m=self.min_height_m,
-        )
-        self._plan = self._reference.reset()
+        self._plan = self._new_reference(task).reset()
         self.theta_ = np.array([1.0, self.settings.beta])
         self.plan_version_ = 1
         self.deformed_ = None
@@ -195,6 +177,34 @@ class CollaborativeRLLearner:
         self.last_episode_return_ = self.episode_return_
         self.episode_return_ = 0.0
         self._reset_high_level(task, rng, context.episode)
+
+    def _collaborative_task(self, context: LearnerContext) -> CollaborativeTask:
+        """The context's task; LearnerError for a task that is not collaborative."""
+        if context.task_kind != "collaborative":
+            raise LearnerError(
+                f"learner {self.name!r} applies to collaborative tasks only, got "
+                f"{context.task_kind} task {context.task_name!r}"
+            )
+        task = TASKS.get(context.task_name)
+        if not isinstance(task, CollaborativeTask):
+            raise LearnerError(
+                f"{self.name}: task {context.task_name!r} is not a CollaborativeTask"
+            )
+        return task
+
+    def _new_reference(self, task: CollaborativeTask) -> ImpedanceReference:
+        """A fresh `ImpedanceReference` on `task` (the arm's kinematics built once), the
+        learner's from now on."""
+        if self._kinematics is None:
+            self._kinematics = ArmKinematics()
+        self._reference = ImpedanceReference(
+            task,
+            self._kinematics,
+            coast_steps=self.coast_steps,
+            max_speed_m_s=self.max_speed_m_s,
+            min_height_m=self.min_height_m,
+        )
+        return self._reference
 
     def _reset_high_level(
         self, task: CollaborativeTask, rng: np.random.Generator, episode: int

@@ -86,10 +86,7 @@ from phri_data.learners.rl.gp_q import (
     gpq_settings,
 )
 from phri_data.learners.rl.params import as_float, as_int
-from phri_data.learners.rl.reference import ImpedanceReference
 from phri_data.planning.mpc import MAX_HORIZON, ImpedanceMPC, MPCSolution, MPCWeights
-from phri_data.robot.kinematics import ArmKinematics
-from phri_data.tasks import TASKS
 from phri_data.tasks.collaborative import CollaborativeTask
 
 Array = NDArray[np.float64]
@@ -367,31 +364,14 @@ class MPCLearner(CollaborativeRLLearner):
     def reset(self, context: LearnerContext, rng: np.random.Generator) -> None:
         """Start an episode (the module docstring: what ``context.episode`` keeps). The session
         plumbing is `CollaborativeRLLearner`'s; the agent is this learner's own."""
-        if context.task_kind != "collaborative":
-            raise LearnerError(
-                f"learner {self.name!r} applies to collaborative tasks only, got "
-                f"{context.task_kind} task {context.task_name!r}"
-            )
-        task = TASKS.get(context.task_name)
-        if not isinstance(task, CollaborativeTask):
-            raise LearnerError(
-                f"{self.name}: task {context.task_name!r} is not a CollaborativeTask"
-            )
+        task = self._collaborative_task(context)
         carried = self.agent_ if self.learns and self._agent_task == task.name else None
         self.task_ = task
-        if self._kinematics is None:
-            self._kinematics = ArmKinematics()
         self.settings = gpq_settings(
             self.name, float(task.max_robot_force_N), float(task.rl_dt_s), **self._gpq_params
         )
-        self._reference = ImpedanceReference(
-            task,
-            self._kinematics,
-            coast_steps=self.coast_steps,
-            max_speed_m_s=self.max_speed_m_s,
-            min_height_m=self.min_height_m,
-        )
-        self._plan = self._reference.reset()
+        reference = self._new_reference(task)
+        self._plan = reference.reset()
         self.theta_ = np.array([1.0, self.settings.beta if self.learns else 0.0])
         self.plan_version_ = 1
         self.deformed_ = None
@@ -399,14 +379,14 @@ class MPCLearner(CollaborativeRLLearner):
         self.last_action_ = np.zeros(3)
         self.episode_ = context.episode
         if context.episode > 0 and isinstance(carried, MPCGuidedAgent):
-            decay = float(getattr(self, "human_weight_decay", 1.0)) ** context.episode
+            decay = self.human_weight_decay**context.episode
             self.settings = dataclasses.replace(self.settings, beta=self.settings.beta * decay)
             carried.settings = self.settings
             carried.start_episode(rng)
             return
         self.agent_ = None  # a failed pre-training leaves no half-trained agent
         start = task.initial_state()
-        start[:3] = self._reference.start_pos_m  # the arm's FK start (≤ 1 mm from the task's)
+        start[:3] = reference.start_pos_m  # the arm's FK start (≤ 1 mm from the task's)
         self.agent_ = self.model_agent(task, rng, start)
         self._agent_task = task.name
 
