@@ -1,99 +1,119 @@
-"""MCAP write throughput of the 1 kHz streams vs. a raw ``numpy.tofile`` of the same CDR bytes.
+"""MCAP write throughput of one session: `SessionMcapWriter` vs. the best peer MCAP writer.
 
 Writes ``--seconds`` (default 60) of synthetic 1 kHz StepBlocks (smooth joint motion + noise)
-through `SessionMcapWriter`, one block and one `flush()` per 1000 samples, /tf every 10th
-sample (rotations precomputed, as the session loop has them from its kinematics pass). The
-baseline writes the very same encoded CDR payloads (/joint_states, /ee_pose, /human/wrench,
-/human/joint_torque, /tf) with ``ndarray.tofile`` + flush per block. Rates are payload MB
-(10^6 bytes of CDR) per second of wall time, best of ``--repeats`` (interleaved runs).
+through `SessionMcapWriter`, one `write_steps` and one `flush()` per 1000 samples, /tf every
+10th sample (rotations precomputed, as the session loop has them from its kinematics pass).
+That file is read back (`read_recording`: its Schemas, Channels, Metadata, Attachment and the
+messages of each Chunk) and the very same messages are written, chunk by chunk with one flush
+per chunk, by
 
-Printed: the template CDR encoding alone; the hot path (write_steps + flush vs. tofile +
-flush, no fsync; PASS/FAIL against the target ratio 0.25 is judged on this one); and the
-durable variant (writer open ... close incl. summary + fsync vs. tofile + fsync). Always
-exits 0.
+* the ``mcap`` Python writer (`mcap.writer.Writer`, ``compression=CompressionType.ZSTD``, the
+  same ``chunk_size``, profile ros2, ``add_message(channel, log_time, data, publish_time,
+  sequence)`` per message). It compresses each chunk with ``zstandard.compress(data)``, level 3
+  fixed; for the same level as the others, the name ``zstandard`` in ``mcap.writer`` is pointed
+  at a shim whose ``compress`` is ``zstandard.compress(data, level)`` for the duration of the
+  write (`_mcap_zstd_level`, restored afterwards);
+* the ``foxglove-sdk`` writer (`foxglove.open_mcap(path, context=own Context,
+  writer_options=MCAPWriteOptions(compression=Zstd, compression_level=level,
+  compression_threads=0, chunk_size=..., profile="ros2"))`). Its Python API has no "write this
+  record" call: each of our channels becomes a raw ``foxglove.Channel(topic,
+  message_encoding=..., schema=foxglove.Schema(name, encoding, data), context=...)`` and every
+  message is ``channel.base.log(data, t)`` (the native call that ``channel.log(data,
+  log_time=t)`` makes for bytes, minus its Python type dispatch; the SDK numbers ``sequence``
+  itself and sets publish_time = log_time, as our messages have), metadata by
+  ``write_metadata``, the config by ``attach``, one ``flush()`` per chunk. Its
+  ``compression_level`` is an unsigned int (0 = zstd's default 3), so the common level is
+  >= 1: the default ``--level 1`` is the fastest level all three can use;
+  ``compression_threads=0`` makes its zstd single-threaded, as ours is;
+* and, as the raw-copy reference, ``ndarray.tofile`` of the same message bytes (each chunk's
+  payloads concatenated; no framing, no compression) + flush per chunk.
 
-    python benchmarks/mcap_write.py [--seconds 60] [--repeats 3] [--level ZSTD_LEVEL]
+Every run is durable: open ... close incl. summary, then fsync (the foxglove file, closed by
+the SDK, is fsynced through a new descriptor). Each writer's file is read back with the
+``mcap`` reader and must hold the same (topic, log_time, data) sequence and message count, so
+the comparison is fair. Rates are payload MB (10^6 bytes of message data) per second of wall
+time, best of ``--repeats`` interleaved runs. ``SessionMcapWriter`` encodes the StepBlocks
+inside its timed run; the peers get the encoded bytes for free.
+
+Printed: MB/s of each, the project's writer at its own default level (information only), the
+ratios project / fastest peer (target >= 1.0) and project / tofile (target >= 0.25), and as
+the LAST line both ratios with PASS/FAIL. Exits 0, or 1 where a file does not read back
+with the same messages.
+
+    python benchmarks/mcap_write.py [--seconds 60] [--repeats 3] [--level 1]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import tempfile
 import time
+import types
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
+import foxglove
+import mcap.writer
 import numpy as np
+import zstandard
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
+from mcap.reader import make_reader
+from mcap.records import Attachment, Channel, Chunk, Header, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 
+from phri_data.recorders.mcap_chunks import CHUNK_TARGET_BYTES
 from phri_data.recorders.mcap_writer import ZSTD_LEVEL, SessionMcapWriter
 from phri_data.robot.description import JOINT_NAMES
 from phri_data.robot.kinematics import ArmKinematics
-from phri_data.schema import cdr
 from phri_data.schema.records import StepBlock
 
-TARGET_RATIO = 0.25
+TARGET_PEER = 1.0
+TARGET_TOFILE = 0.25
+COMMON_LEVEL = 1
+"""zstd level of every writer: the lowest foxglove-sdk accepts (its level is unsigned)."""
 BLOCK = 1000
 TF_DECIMATION = 10
 
 
-def synthetic_blocks(seconds: int, rng: np.random.Generator) -> list[StepBlock]:
-    """Blocks of 1000 samples: sinusoidal joints, their derivatives, noisy torques/wrench."""
+def synthetic_blocks(seconds: int, rng: np.random.Generator, n: int = BLOCK) -> list[StepBlock]:
+    """``seconds`` blocks of ``n`` samples at 1 kHz (one block per second of sim time):
+    sinusoidal joints (rad), their derivatives, noisy torques (N m) and wrench."""
     blocks = []
     for s in range(seconds):
-        t_ns = (s * BLOCK + np.arange(BLOCK, dtype=np.int64)) * 1_000_000
+        t_ns = (s * BLOCK + np.arange(n, dtype=np.int64)) * 1_000_000
         t = t_ns * 1e-9
         phase = np.arange(7) * 0.7
         q = 0.5 * np.sin(0.3 * t[:, None] + phase) + 1.0
-        quat = np.zeros((BLOCK, 4))
+        quat = np.zeros((n, 4))
         quat[:, 2], quat[:, 3] = np.sin(0.1 * t), np.cos(0.1 * t)
         blocks.append(
             StepBlock(
                 t_ns=t_ns,
                 q_rad=q,
                 qd_rad_s=0.15 * np.cos(0.3 * t[:, None] + phase),
-                tau_cmd_Nm=rng.normal(0.0, 2.0, (BLOCK, 7)),
+                tau_cmd_Nm=rng.normal(0.0, 2.0, (n, 7)),
                 ee_pos_world_m=0.4 + 0.1 * np.sin(t[:, None] + np.arange(3)),
                 ee_quat_world_xyzw=quat,
-                wrench_ee_N=rng.normal(0.0, 1.0, (BLOCK, 6)),
-                tau_human_Nm=rng.normal(0.0, 0.5, (BLOCK, 7)),
+                wrench_ee_N=rng.normal(0.0, 1.0, (n, 6)),
+                tau_human_Nm=rng.normal(0.0, 0.5, (n, 7)),
             )
         )
     return blocks
 
 
-def cdr_payloads(
-    blocks: list[StepBlock], quats: list[np.ndarray], kin: ArmKinematics
-) -> list[bytes]:
-    """The encoded CDR bytes of every 1 kHz (+ /tf) message, one bytes object per block."""
-    movable = [o for o in kin.joint_origins if o.movable]
-    js = cdr.joint_state_layout(JOINT_NAMES)
-    ee, wr = cdr.pose_stamped_layout("world"), cdr.wrench_stamped_layout("world")
-    th = cdr.joint_state_layout(JOINT_NAMES, fields=("effort",))
-    tf = cdr.tf_message_layout([(o.parent_link, o.child_link, o.xyz_m) for o in movable])
-    out = []
-    for b, qt in zip(blocks, quats, strict=True):
-        t = b.t_ns
-        parts = [
-            js.encode(
-                {"stamp": t, "position": b.q_rad, "velocity": b.qd_rad_s, "effort": b.tau_cmd_Nm}
-            ),
-            ee.encode(
-                {"stamp": t, "position": b.ee_pos_world_m, "orientation": b.ee_quat_world_xyzw}
-            ),
-            wr.encode({"stamp": t, "wrench": b.wrench_ee_N}),
-            th.encode({"stamp": t, "effort": b.tau_human_Nm}),
-            tf.encode({"stamp": t[::TF_DECIMATION], "rotation": qt}),
-        ]
-        out.append(b"".join(p.tobytes() for p in parts))
-    return out
+def tf_quats(blocks: list[StepBlock], kin: ArmKinematics) -> list[np.ndarray]:
+    """Per block the (N_tf, 7, 4) xyzw joint rotations of its /tf samples."""
+    dec = TF_DECIMATION * 1_000_000
+    return [kin.joint_quaternions(b.q_rad[b.t_ns % dec == 0]) for b in blocks]
 
 
-def time_mcap(
+def write_project(
     path: Path, blocks: list[StepBlock], quats: list[np.ndarray], kin: ArmKinematics, level: int
-) -> tuple[float, float]:
-    """(seconds of the write_steps + flush loop, seconds of the whole open ... close)."""
-    path.unlink(missing_ok=True)
-    start = time.perf_counter()
+) -> None:
+    """`SessionMcapWriter`: open, write_steps + flush per block, close (summary + fsync)."""
     w = SessionMcapWriter(
         path,
         urdf=kin.urdf,
@@ -104,27 +124,164 @@ def time_mcap(
         tf_decimation=TF_DECIMATION,
         compression_level=level,
     ).open()
-    loop_start = time.perf_counter()
     for b, qt in zip(blocks, quats, strict=True):
         w.write_steps(b, qt)
         w.flush()
-    loop = time.perf_counter() - loop_start
-    w.close()  # summary + fsync
-    return loop, time.perf_counter() - start
+    w.close()
 
 
-def time_tofile(path: Path, payloads: list[bytes]) -> tuple[float, float]:
-    """(seconds of the tofile + flush loop, seconds including the final fsync and close)."""
-    arrays = [np.frombuffer(p, dtype=np.uint8) for p in payloads]
-    path.unlink(missing_ok=True)
-    start = time.perf_counter()
-    with path.open("wb") as f:
+@dataclass(frozen=True)
+class Recording:
+    """What a file holds, for a peer to write again: records of its data section, and the
+    messages of each of its chunks in file order."""
+
+    header: Header
+    schemas: list[Schema]
+    channels: list[Channel]
+    metadata: list[Metadata]
+    attachments: list[Attachment]
+    chunks: list[list[Message]]
+
+    @property
+    def payload_bytes(self) -> int:
+        return sum(len(m.data) for c in self.chunks for m in c)
+
+    def messages(self) -> list[tuple[str, int, bytes]]:
+        """(topic, log_time ns, data) of every message in file order."""
+        topic = {c.id: c.topic for c in self.channels}
+        return [(topic[m.channel_id], m.log_time, m.data) for c in self.chunks for m in c]
+
+
+def read_recording(path: Path) -> Recording:
+    """The records of ``path`` (a chunked MCAP), read with mcap's stream reader."""
+    parts: dict[type, list] = {k: [] for k in (Header, Schema, Channel, Metadata, Attachment)}
+    chunks: list[list[Message]] = []
+    with path.open("rb") as f:
+        for rec in StreamReader(f, emit_chunks=True).records:
+            if isinstance(rec, Chunk):
+                chunks.append([r for r in breakup_chunk(rec) if isinstance(r, Message)])
+            elif type(rec) in parts and not (chunks and isinstance(rec, (Schema, Channel))):
+                parts[type(rec)].append(rec)
+    return Recording(
+        parts[Header][0],
+        parts[Schema],
+        parts[Channel],
+        parts[Metadata],
+        parts[Attachment],
+        chunks,
+    )
+
+
+@contextlib.contextmanager
+def _mcap_zstd_level(level: int) -> Iterator[None]:
+    """mcap.writer compresses with ``zstandard.compress(data)`` (level 3); use ``level``."""
+    shim = types.SimpleNamespace(compress=lambda data: zstandard.compress(data, level))
+    saved = mcap.writer.zstandard  # type: ignore[attr-defined]
+    mcap.writer.zstandard = shim  # type: ignore[attr-defined]
+    try:
+        yield
+    finally:
+        mcap.writer.zstandard = saved  # type: ignore[attr-defined]
+
+
+def write_mcap_py(path: Path, rec: Recording, level: int) -> None:
+    """The same records through `mcap.writer.Writer` (zstd ``level``), flush per chunk, fsync."""
+    with _mcap_zstd_level(level), path.open("xb") as f:
+        w = mcap.writer.Writer(
+            f, chunk_size=CHUNK_TARGET_BYTES, compression=mcap.writer.CompressionType.ZSTD
+        )
+        w.start(profile=rec.header.profile, library="mcap-python")
+        schema_id = {s.id: w.register_schema(s.name, s.encoding, s.data) for s in rec.schemas}
+        channel_id = {
+            c.id: w.register_channel(c.topic, c.message_encoding, schema_id[c.schema_id])
+            for c in rec.channels
+        }
+        for md in rec.metadata:
+            w.add_metadata(md.name, md.metadata)
+        for a in rec.attachments:
+            w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
+        add = w.add_message
+        for chunk in rec.chunks:
+            for m in chunk:
+                add(channel_id[m.channel_id], m.log_time, m.data, m.publish_time, m.sequence)
+            w.flush()
+        w.finish()
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def write_foxglove(path: Path, rec: Recording, level: int) -> None:
+    """The same messages through foxglove-sdk's MCAP writer (raw channels, zstd ``level``,
+    single-threaded), flush per chunk; close, then fsync the file."""
+    ctx = foxglove.Context()
+    opts = MCAPWriteOptions(
+        compression=MCAPCompression.Zstd,
+        compression_level=level,
+        compression_threads=0,
+        chunk_size=CHUNK_TARGET_BYTES,
+        profile=rec.header.profile,
+    )
+    w = foxglove.open_mcap(path, context=ctx, writer_options=opts)
+    schemas = {
+        s.id: foxglove.Schema(name=s.name, encoding=s.encoding, data=s.data) for s in rec.schemas
+    }
+    log: dict[int, Callable[..., None]] = {}
+    for c in rec.channels:
+        ch = foxglove.Channel(
+            c.topic, message_encoding=c.message_encoding, schema=schemas[c.schema_id], context=ctx
+        )
+        log[c.id] = ch.base.log  # the raw call under Channel.log's type dispatch
+    for md in rec.metadata:
+        w.write_metadata(md.name, md.metadata)
+    for a in rec.attachments:
+        w.attach(
+            log_time=a.log_time,
+            create_time=a.create_time,
+            name=a.name,
+            media_type=a.media_type,
+            data=a.data,
+        )
+    for chunk in rec.chunks:
+        for m in chunk:
+            log[m.channel_id](m.data, m.log_time)
+        w.flush()
+    w.close()
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def write_tofile(path: Path, arrays: list[np.ndarray]) -> None:
+    """``ndarray.tofile`` + flush per chunk's payload bytes, then fsync."""
+    with path.open("xb") as f:
         for a in arrays:
             a.tofile(f)
             f.flush()
-        loop = time.perf_counter() - start
         os.fsync(f.fileno())
-    return loop, time.perf_counter() - start
+
+
+def read_messages(path: Path) -> tuple[list[tuple[str, int, bytes]], int]:
+    """((topic, log_time, data) in file order, the summary's message count) via mcap's reader."""
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        stats = summary.statistics if summary is not None else None
+        if stats is None:
+            raise ValueError(f"{path}: no summary statistics")
+        msgs = [
+            (c.topic, m.log_time, m.data) for _, c, m in reader.iter_messages(log_time_order=False)
+        ]
+    return msgs, stats.message_count
+
+
+def timed(fn: Callable[[Path], None], path: Path) -> float:
+    """Seconds of ``fn(path)``, a fresh file."""
+    path.unlink(missing_ok=True)
+    start = time.perf_counter()
+    fn(path)
+    return time.perf_counter() - start
 
 
 def main() -> None:
@@ -132,45 +289,58 @@ def main() -> None:
     parser.add_argument("--seconds", type=int, default=60)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument(
-        "--level", type=int, default=ZSTD_LEVEL, help=f"zstd level (writer default {ZSTD_LEVEL})"
+        "--level", type=int, default=COMMON_LEVEL, help="zstd level of all three (>= 1)"
     )
     args = parser.parse_args()
     kin = ArmKinematics()
     blocks = synthetic_blocks(args.seconds, np.random.default_rng(0))
-    quats = [kin.joint_quaternions(b.q_rad[::TF_DECIMATION]) for b in blocks]
-    t_encode = float("inf")
-    for _ in range(args.repeats):  # template encoding alone (no MCAP framing, no zstd)
-        start = time.perf_counter()
-        payloads = cdr_payloads(blocks, quats, kin)
-        t_encode = min(t_encode, time.perf_counter() - start)
-    mb = sum(map(len, payloads)) / 1e6
-    inf = float("inf")
-    mcap_loop = mcap_all = raw_loop = raw_all = inf
+    quats = tf_quats(blocks, kin)
+    best: dict[str, float] = {}
     with tempfile.TemporaryDirectory(dir=Path.cwd()) as tmp:
-        mcap_path, raw_path = Path(tmp) / "bench.mcap", Path(tmp) / "bench.bin"
-        for _ in range(args.repeats):  # interleaved, best of N for each
-            loop, whole = time_tofile(raw_path, payloads)
-            raw_loop, raw_all = min(raw_loop, loop), min(raw_all, whole)
-            loop, whole = time_mcap(mcap_path, blocks, quats, kin, args.level)
-            mcap_loop, mcap_all = min(mcap_loop, loop), min(mcap_all, whole)
-        size = mcap_path.stat().st_size
-    n_msgs = args.seconds * BLOCK * 4 + args.seconds * BLOCK // TF_DECIMATION
-    print(f"payload: {mb:.1f} MB CDR, {n_msgs} messages ({args.seconds} s of 1 kHz x 4 + /tf)")
+        d = Path(tmp)
+        write_project(d / "ref.mcap", blocks, quats, kin, args.level)
+        rec = read_recording(d / "ref.mcap")
+        arrays = [np.frombuffer(b"".join(m.data for m in c), np.uint8) for c in rec.chunks]
+        runs: dict[str, Callable[[Path], None]] = {
+            "numpy.tofile": lambda p: write_tofile(p, arrays),
+            "SessionMcapWriter": lambda p: write_project(p, blocks, quats, kin, args.level),
+            "mcap (Python)": lambda p: write_mcap_py(p, rec, args.level),
+            "foxglove-sdk": lambda p: write_foxglove(p, rec, args.level),
+            f"SessionMcapWriter@{ZSTD_LEVEL}": lambda p: write_project(
+                p, blocks, quats, kin, ZSTD_LEVEL
+            ),
+        }
+        sizes: dict[str, int] = {}
+        for r in range(args.repeats):  # interleaved, best of N for each
+            for name, run in runs.items():
+                path = d / f"run{r}.out"
+                best[name] = min(best.get(name, float("inf")), timed(run, path))
+                if r == 0:
+                    sizes[name] = path.stat().st_size
+                    if name != "numpy.tofile":
+                        msgs, count = read_messages(path)
+                        if msgs != rec.messages() or count != len(msgs):
+                            raise SystemExit(f"{name}: its file does not hold the same messages")
+    mb = rec.payload_bytes / 1e6
+    n_msgs = sum(map(len, rec.chunks))
     print(
-        f"template CDR encode alone: {mb / t_encode:.0f} MB/s"
-        f" ({t_encode * 1e9 / n_msgs:.0f} ns/msg)"
+        f"payload: {mb:.1f} MB of message data, {n_msgs} messages in {len(rec.chunks)} chunks"
+        f" ({args.seconds} s of 1 kHz x 4 + /tf), zstd level {args.level},"
+        f" chunk size {CHUNK_TARGET_BYTES} B"
     )
-    print(f"mcap file: {size / 1e6:.1f} MB, zstd {args.level} ({size / 1e6 / mb:.2f} x payload)")
-    print("hot path (write_steps + flush per block | tofile + flush per block, no fsync):")
-    print(f"  SessionMcapWriter {mb / mcap_loop:8.1f} MB/s ({mcap_loop * 1e9 / n_msgs:.0f} ns/msg)")
-    print(f"  numpy.tofile      {mb / raw_loop:8.1f} MB/s")
-    ratio = raw_loop / mcap_loop
-    verdict = "PASS" if ratio >= TARGET_RATIO else "FAIL"
-    print(f"  ratio {ratio:.3f} (target >= {TARGET_RATIO}) {verdict}")
-    print("durable (open ... close incl. summary + fsync | tofile loop + fsync):")
+    print("durable (open ... close incl. summary + fsync), same messages, read back identical:")
+    for name, t in best.items():
+        print(f"  {name:22s} {mb / t:8.1f} MB/s  file {sizes[name] / 1e6:6.1f} MB")
+    peers = ("mcap (Python)", "foxglove-sdk")
+    fastest = min(peers, key=lambda n: best[n])
+    r_peer = best[fastest] / best["SessionMcapWriter"]
+    r_raw = best["numpy.tofile"] / best["SessionMcapWriter"]
+    print(f"  project / fastest peer ({fastest}): {r_peer:.3f} (target >= {TARGET_PEER})")
+    print(f"  project / numpy.tofile: {r_raw:.3f} (target >= {TARGET_TOFILE})")
+    ok = r_peer >= TARGET_PEER and r_raw >= TARGET_TOFILE
     print(
-        f"  SessionMcapWriter {mb / mcap_all:8.1f} MB/s, numpy.tofile {mb / raw_all:8.1f} MB/s,"
-        f" ratio {raw_all / mcap_all:.3f}"
+        f"ratio vs fastest peer {r_peer:.3f} (>= {TARGET_PEER}), vs tofile {r_raw:.3f}"
+        f" (>= {TARGET_TOFILE}), zstd {args.level}: {'PASS' if ok else 'FAIL'}"
     )
 
 
