@@ -62,6 +62,9 @@ class Stage(StrEnum):
     """repair: a stray file (e.g. a leftover temporary) was moved into ``.repair-backup/<n>/``."""
     BEFORE_MANIFEST = "before-manifest"
     """Every data file of this commit is written; ``dataset.json`` is not yet rewritten."""
+    FILE_TABLE = "file-table"
+    """The new file table ``tables/files.parquet`` is in place; ``dataset.json`` still names
+    the previous one (its sha256 no longer matches until it is rewritten)."""
     AFTER_MANIFEST = "after-manifest"
     """``dataset.json`` was written and its directory fsynced."""
 
@@ -70,7 +73,7 @@ STAGES: Final = tuple(Stage)
 """Every stage, in the order of the enum (the test matrix iterates over it)."""
 
 _FILE_STAGES: Final = (Stage.TMP_WRITTEN, Stage.BEFORE_RENAME, Stage.AFTER_RENAME)
-_MANIFEST_STAGES: Final = (Stage.BEFORE_MANIFEST, Stage.AFTER_MANIFEST)
+_MANIFEST_STAGES: Final = (Stage.BEFORE_MANIFEST, Stage.FILE_TABLE, Stage.AFTER_MANIFEST)
 COMMAND_STAGES: Final[Mapping[str, tuple[Stage, ...]]] = {
     "record": (Stage.MCAP_CHUNK, Stage.MCAP_CLOSED, *_FILE_STAGES, *_MANIFEST_STAGES),
     "import": (Stage.MCAP_CHUNK, Stage.MCAP_CLOSED, *_FILE_STAGES, *_MANIFEST_STAGES),

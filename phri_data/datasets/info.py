@@ -1,8 +1,9 @@
 """`phri dataset info`: what a dataset holds, from ``dataset.json`` and ``sessions.parquet`` only.
 
-No MCAP and no 1 kHz table is opened, so the cost does not grow with the recorded data (one
-``stat`` per listed file, done by `open_intact`, plus reading the sessions table): on the
-10,000-session synthetic dataset of ``benchmarks/query.py`` the same checks take ~70 ms.
+No MCAP, no 1 kHz table and no per-session file is opened or stat'ed, so the cost does not
+grow with the recorded data: the checks of `open_intact` (the manifest head, the file table's
+columns, the sessions table), then vectorised counts over ``sessions.parquet`` and sums over
+the file table (``benchmarks/dataset_scale.py``: ~0.2 s at 10^5 sessions, linear in them).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import pyarrow.compute as pc
 from phri_data.datasets.reader import open_intact
 from phri_data.datasets.sql import aligned_lines
 from phri_data.provenance import describe
+from phri_data.store.manifest import total_bytes
 
 
 @dataclass(frozen=True)
@@ -51,33 +53,33 @@ def dataset_info(root: str | os.PathLike[str]) -> DatasetInfo:
     ds = open_intact(root)
     table = ds.table
     files = ds.manifest.files
-    mcap = sum(e.bytes for rel, e in files.items() if rel.endswith(".mcap"))
-    tables = sum(e.bytes for rel, e in files.items() if rel.endswith(".parquet"))
+    keys = [_strings(table, name) for name in ("task", "learner", "human")]
     durations = _column(table, "duration_s")
-    groups = Counter[tuple[str, str, str]]()
-    seconds: dict[tuple[str, str, str], float] = {}
-    keys = zip(
-        _strings(table, "task"), _strings(table, "learner"), _strings(table, "human"), strict=True
+    grouped = (
+        pa.table({"task": keys[0], "learner": keys[1], "human": keys[2], "d": durations})
+        .group_by(["task", "learner", "human"])
+        .aggregate([("d", "count"), ("d", "sum")])
+        .to_pylist()
     )
-    for key, d in zip(keys, durations, strict=True):
-        groups[key] += 1
-        seconds[key] = seconds.get(key, 0.0) + d
+    groups = sorted(
+        (g["task"], g["learner"], g["human"], int(g["d_count"]), float(g["d_sum"])) for g in grouped
+    )
     return DatasetInfo(
         path=ds.path,
         name=ds.manifest.name,
         format_version=ds.manifest.format_version,
         created_by=ds.manifest.created_by,
         sessions=table.num_rows,
-        tasks=Counter(_strings(table, "task")),
-        learners=Counter(_strings(table, "learner")),
-        humans=Counter(_strings(table, "human")),
-        sources=Counter(_strings(table, "source")),
-        duration_s=float(sum(durations)),
+        tasks=_counter(keys[0]),
+        learners=_counter(keys[1]),
+        humans=_counter(keys[2]),
+        sources=_counter(_strings(table, "source")),
+        duration_s=float(pc.sum(durations).as_py() or 0.0),
         files=len(files),
-        bytes=sum(e.bytes for e in files.values()),
-        mcap_bytes=mcap,
-        table_bytes=tables,
-        groups=tuple((*k, n, float(seconds[k])) for k, n in sorted(groups.items())),
+        bytes=total_bytes(files),
+        mcap_bytes=total_bytes(files, ".mcap"),
+        table_bytes=total_bytes(files, ".parquet"),
+        groups=tuple(groups),
         provenance=ds.manifest.provenance,
     )
 
@@ -109,17 +111,28 @@ def info_lines(info: DatasetInfo) -> list[str]:
     return lines
 
 
-def _strings(table: pa.Table, name: str) -> list[str]:
+def _strings(table: pa.Table, name: str) -> pa.Array:
+    """A column as strings, "?" for null or absent."""
     if name not in table.column_names:
-        return ["?"] * table.num_rows
-    return ["?" if v is None else str(v) for v in table.column(name).to_pylist()]
+        return pa.array(["?"] * table.num_rows, pa.string())
+    column = table.column(name).combine_chunks().cast(pa.string())
+    return pc.fill_null(column, "?")
 
 
-def _column(table: pa.Table, name: str) -> list[float]:
+def _column(table: pa.Table, name: str) -> pa.Array:
+    """A numeric column as float64, 0 for null or absent."""
     if name not in table.column_names:
-        return [0.0] * table.num_rows
-    values = pc.fill_null(table.column(name).cast(pa.float64()), 0.0).to_pylist()
-    return [float(v) for v in values]
+        return pa.array([0.0] * table.num_rows, pa.float64())
+    return pc.fill_null(table.column(name).combine_chunks().cast(pa.float64()), 0.0)
+
+
+def _counter(values: pa.Array) -> Counter[str]:
+    counts = pc.value_counts(values)
+    return Counter(
+        dict(
+            zip(counts.field("values").to_pylist(), counts.field("counts").to_pylist(), strict=True)
+        )
+    )
 
 
 def _counts(counter: Counter[str]) -> str:

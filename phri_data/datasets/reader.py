@@ -1,23 +1,29 @@
 """Open a dataset directory for reading (docs/format.md): the one way every command opens one.
 
 ``open_dataset(path)`` runs the checks every command needs, at a cost independent of the data
-volume (no MCAP is opened, no 1 kHz table is read), and fails with a `DatasetError` naming the
-file, field and bad value:
+volume and of the number of files (no MCAP is opened, no 1 kHz table is read, no per-session
+file is touched: ~0.2 s for 10^5 sessions, docs/scale.md), and fails with a `DatasetError`
+naming the file, field and bad value:
 
 * ``dataset.json`` exists (else "not a phri-data dataset") and passes `read_manifest` (a newer
-  major ``format_version`` is refused, naming both versions; paths stay inside; unique ids);
-* every listed file exists with the listed size (one ``stat`` per file);
+  major ``format_version`` is refused, naming both versions; the file table matches its
+  checksum; paths stay inside; unique ids);
+* every dataset-wide file (the sessions, corrections and plans tables) exists with the listed
+  size;
 * ``tables/sessions.parquet`` is listed, readable, has the columns
   `REQUIRED_SESSION_COLUMNS`, unique
-  session ids, no row of a session the manifest does not list, and only finite numbers.
+  session ids, no row of a session the manifest does not list, and only finite numbers
+  (vectorised).
 
 A problem of one session's own files (its MCAP or steps table missing or of the wrong size, or
-no row for it) is not raised by `open_dataset`, so that a caller can skip a bad session:
+no row for it) is not raised by `open_dataset`, so that a caller can skip a bad session, and
+it is looked for only when that session is used (one ``stat``, `Dataset.file_problem`):
 `Dataset.check_session` (can the session be evaluated?) raises those of its row and steps table,
 and also reads its 1 kHz samples for NaN/inf (the message names the file, the column and the
-first bad row). Commands that need every session
-intact (info, sql, merge, split) call `Dataset.require_intact`. What only `phri dataset verify`
-pays for (every sha256, every MCAP's structure) is in `phri_data.datasets.integrity`.
+first bad row). Commands that need a row for every session (info, sql, merge, split) call
+`Dataset.require_intact`; merge and split check each file's size and sha256 as they copy it.
+What only `phri dataset verify` pays for (every file, every sha256, every MCAP's structure) is
+in `phri_data.datasets.integrity`.
 `Dataset.config` parses the stored `SessionConfig` (``config_json``), needed to re-simulate a
 session.
 
@@ -31,16 +37,17 @@ import json
 import math
 import os
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from phri_data.datasets.integrity.checks import check_sessions_table, session_of
+from phri_data.datasets.integrity.checks import ROW_TABLES, check_sessions_table
 from phri_data.errors import ConfigError, DatasetError, PhriDataError
 from phri_data.recorders.config import SessionConfig, session_config_from_dict
 from phri_data.schema.records import StepBlock
@@ -48,11 +55,14 @@ from phri_data.store.dataset_tables import SESSIONS_TABLE
 from phri_data.store.manifest import MANIFEST_NAME, Manifest, dataset_path, read_manifest
 from phri_data.store.tables import (
     STEPS_SCHEMA,
+    check_session_id,
     read_parquet,
     read_steps_table,
     steps_table_path,
 )
 
+DATASET_TABLES: Final = tuple(ROW_TABLES.values())
+"""The dataset-wide files `open_dataset` stats (a few, whatever the number of sessions)."""
 FINITE_COLUMNS: Final = tuple(f.name for f in STEPS_SCHEMA if f.name not in ("session_id",))
 """Steps columns that must hold only finite numbers (forces, torques, states, times)."""
 
@@ -74,39 +84,58 @@ class SessionEntry:
 
 @dataclass(frozen=True)
 class Dataset:
-    """An opened dataset: root path, manifest, its sessions in manifest order, the sessions
-    table, and the problem of each session file that is missing or of the wrong size (path
-    relative to the root -> message)."""
+    """An opened dataset: root path, manifest and the sessions table (its sessions, in
+    manifest order, are `sessions`, built on first use)."""
 
     path: Path
     manifest: Manifest
-    sessions: tuple[SessionEntry, ...]
     table: pa.Table
-    file_problems: Mapping[str, str]
+    configs: Mapping[str, str] = field(default_factory=dict)
+    """``config_json`` replacements by session id (`with_configs`)."""
 
     @property
     def sessions_table(self) -> Path:
         """``<path>/tables/sessions.parquet``."""
         return self.path / SESSIONS_TABLE
 
+    @cached_property
+    def sessions(self) -> tuple[SessionEntry, ...]:
+        """Every listed session with its row (None: no row) and steps table path."""
+        rows = {str(row["session_id"]): row for row in self.table.to_pylist()}
+        for sid, text in self.configs.items():
+            if sid in rows:
+                rows[sid] = {**rows[sid], "config_json": text}
+        return tuple(
+            SessionEntry(
+                session_id=sid, row=rows.get(sid), steps_path=steps_table_path(self.path, sid)
+            )
+            for sid in self.manifest.sessions
+        )
+
     def file(self, rel: str) -> Path:
         """Absolute path of a listed file (checked to stay inside the dataset)."""
         return dataset_path(self.path, rel)
 
+    def file_problem(self, rel: str) -> str | None:
+        """The problem of a listed file (missing, or not of the listed size; one ``stat``),
+        None when it is fine or not listed."""
+        entry = self.manifest.files.get(rel)
+        return None if entry is None else _stat_problem(self.path, rel, entry.bytes)
+
     def require_intact(self) -> None:
-        """Raise DatasetError (with a hint to run `phri dataset verify`) on the first session
-        that has no row or a listed file missing or of the wrong size."""
-        absent = [e.session_id for e in self.sessions if e.row is None]
-        if absent:
-            raise DatasetError(f"{self.sessions_table}: no row for listed sessions {absent[:5]}")
-        for problem in self.file_problems.values():
-            raise DatasetError(problem)
+        """Raise DatasetError (with a hint to run `phri dataset verify`) when a listed session
+        has no row (vectorised)."""
+        listed = pa.array(self.manifest.sessions, pa.string())
+        absent = pc.invert(pc.is_in(listed, value_set=self.table.column("session_id")))
+        if pc.any(absent).as_py():
+            first = pc.filter(listed, absent).to_pylist()[:5]
+            raise DatasetError(f"{self.sessions_table}: no row for listed sessions {first}")
 
     def __iter__(self) -> Iterator[SessionEntry]:
         return iter(self.sessions)
 
     def __len__(self) -> int:
-        return len(self.sessions)
+        return len(self.manifest.sessions)
 
     @cached_property
     def _by_id(self) -> dict[str, SessionEntry]:
@@ -133,7 +162,7 @@ class Dataset:
                 f"{self.sessions_table}: session {session_id!r}: field 'task' is empty"
             )
         check_steps_finite(entry.steps_path, session_id)
-        problem = self.file_problems.get(entry.steps_path.relative_to(self.path).as_posix())
+        problem = self.file_problem(entry.steps_path.relative_to(self.path).as_posix())
         if problem is not None:
             raise DatasetError(problem)
 
@@ -148,15 +177,7 @@ class Dataset:
     def with_configs(self, configs: Mapping[str, str]) -> Dataset:
         """The same dataset with the ``config_json`` of some sessions replaced (session id ->
         JSON `SessionConfig`), e.g. real sessions given their participants' twins."""
-        entries = tuple(
-            SessionEntry(
-                e.session_id, {**(e.row or {}), "config_json": configs[e.session_id]}, e.steps_path
-            )
-            if e.session_id in configs and e.row is not None
-            else e
-            for e in self.sessions
-        )
-        return dataclasses.replace(self, sessions=entries)
+        return Dataset(self.path, self.manifest, self.table, {**self.configs, **configs})
 
     def config(self, session_id: str) -> SessionConfig:
         """The session's resolved `SessionConfig` from its ``config_json`` column."""
@@ -173,23 +194,26 @@ def open_dataset(path: str | os.PathLike[str]) -> Dataset:
     if not (root / MANIFEST_NAME).is_file():
         raise DatasetError(f"{root}: not a phri-data dataset (no {MANIFEST_NAME})")
     manifest = read_manifest(root)
-    problems = _file_problems(root, manifest)
-    table_path = root / SESSIONS_TABLE
-    if SESSIONS_TABLE not in manifest.files:
-        raise DatasetError(f"{root / MANIFEST_NAME}: does not list {SESSIONS_TABLE}")
-    table = read_parquet(table_path)
-    check_sessions_table(table, manifest, table_path)
-    rows = {str(row["session_id"]): row for row in table.to_pylist()}
-    entries = []
-    for sid in manifest.sessions:
+    ids = pa.array(manifest.sessions, pa.string())
+    plain = pc.match_substring_regex(ids, r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+    bad = pc.or_(pc.invert(plain), pc.match_substring(ids, ".."))
+    if pc.any(bad).as_py():
+        first = pc.filter(ids, bad)[0].as_py()
         try:
-            steps = steps_table_path(root, sid)
+            check_session_id(first)
         except DatasetError as err:
             raise DatasetError(f"{root / MANIFEST_NAME}: {err}") from err
-        entries.append(SessionEntry(session_id=sid, row=rows.get(sid), steps_path=steps))
-    return Dataset(
-        path=root, manifest=manifest, sessions=tuple(entries), table=table, file_problems=problems
-    )
+    if SESSIONS_TABLE not in manifest.files:
+        raise DatasetError(f"{root / MANIFEST_NAME}: does not list {SESSIONS_TABLE}")
+    for rel in DATASET_TABLES:
+        entry = manifest.files.get(rel)
+        problem = None if entry is None else _stat_problem(root, rel, entry.bytes)
+        if problem is not None:
+            raise DatasetError(problem)
+    table_path = root / SESSIONS_TABLE
+    table = read_parquet(table_path)
+    check_sessions_table(table, manifest, table_path)
+    return Dataset(path=root, manifest=manifest, table=table)
 
 
 def open_intact(path: str | os.PathLike[str]) -> Dataset:
@@ -199,23 +223,15 @@ def open_intact(path: str | os.PathLike[str]) -> Dataset:
     return dataset
 
 
-def _file_problems(root: Path, manifest: Manifest) -> dict[str, str]:
-    """Stat every listed file: raise for a dataset-wide file that is missing or of the wrong
-    size, return the problems of the sessions' own files (relative path -> message)."""
+def _stat_problem(root: Path, rel: str, size: int) -> str | None:
+    """The problem of one listed file (missing, or not ``size`` bytes), else None."""
     hint = f"(run `phri dataset verify {root}`)"
-    out: dict[str, str] = {}
-    for rel, entry in sorted(manifest.files.items()):
-        path = dataset_path(root, rel)
-        if not path.is_file():
-            problem = f"{path}: listed in {MANIFEST_NAME} but missing {hint}"
-        elif (size := path.stat().st_size) != entry.bytes:
-            problem = f"{path}: {size} bytes, {MANIFEST_NAME} says {entry.bytes} {hint}"
-        else:
-            continue
-        if session_of(rel) is None:
-            raise DatasetError(problem)
-        out[rel] = problem
-    return out
+    path = dataset_path(root, rel)
+    if not path.is_file():
+        return f"{path}: listed in {MANIFEST_NAME} but missing {hint}"
+    if (actual := path.stat().st_size) != size:
+        return f"{path}: {actual} bytes, {MANIFEST_NAME} says {size} {hint}"
+    return None
 
 
 def check_steps_finite(path: Path, session_id: str) -> None:

@@ -1,9 +1,11 @@
 """`phri dataset sql`: DuckDB over a dataset's Parquet tables, read-only.
 
 Each table is a view named after it: ``sessions`` (tables/sessions.parquet, one row per session
-with the metrics of docs/metrics.md), ``corrections``, ``plans`` and ``steps`` (every
-``tables/steps/*.parquet``, one row per 1 kHz sample). "Mean effort per learner and task" is a
-query on ``sessions`` alone (it holds each session's effort), so it never reads joint data:
+with the metrics of docs/metrics.md), ``corrections``, ``plans``, ``steps`` (every
+``tables/steps/*.parquet``, one row per 1 kHz sample) and, from format 2.0.0, ``files`` (the
+file table: path, session_id, bytes, sha256 hex). Only the views a query names are created.
+"Mean effort per learner and task" is a query on ``sessions`` alone (it holds each session's
+effort), so it never reads joint data:
 
     SELECT learner, task, avg(effort_l2_Nm) FROM sessions GROUP BY ALL
 
@@ -28,6 +30,7 @@ import pyarrow as pa
 from phri_data.datasets.integrity.checks import ROW_TABLES, STEPS_DIR
 from phri_data.datasets.reader import open_intact
 from phri_data.errors import DatasetError
+from phri_data.store.manifest import FILE_TABLE, any_under
 
 EFFORT_PER_LEARNER_AND_TASK = (
     "SELECT learner, task, count(*) AS sessions, avg(effort_l2_Nm) AS mean_effort_l2_Nm "
@@ -37,21 +40,34 @@ EFFORT_PER_LEARNER_AND_TASK = (
 
 
 @contextmanager
-def connect(root: str | os.PathLike[str]) -> Iterator[duckdb.DuckDBPyConnection]:
+def connect(
+    root: str | os.PathLike[str], sql: str | None = None
+) -> Iterator[duckdb.DuckDBPyConnection]:
     """An in-memory DuckDB connection with the dataset's views (module docstring), after the
-    dataset passed `open_intact`."""
+    dataset passed `open_intact`; with ``sql``, only the views that query names (so a query on
+    ``sessions`` never lists ``tables/steps/``: on object storage a listing is the slow part)."""
     ds = open_intact(root)
     base = ds.path.resolve()
     con = duckdb.connect(":memory:")
     try:
-        for view, rel in ROW_TABLES.items():
-            if rel in ds.manifest.files:
-                _view(con, view, f"read_parquet({_literal(str(base / rel))})")
-        if any(rel.startswith(STEPS_DIR + "/") for rel in ds.manifest.files):
-            glob = _literal(str(base / STEPS_DIR / "*.parquet"))
-            _view(con, "steps", f"read_parquet({glob})")
         con.execute(f"SET allowed_directories = [{_literal(str(base) + os.sep)}]")
         con.execute("SET enable_external_access = false")
+        wanted = None if sql is None else _table_names(con, sql)
+        sources = {
+            view: f"read_parquet({_literal(str(base / rel))})"
+            for view, rel in ROW_TABLES.items()
+            if rel in ds.manifest.files
+        }
+        if any_under(ds.manifest.files, STEPS_DIR + "/"):
+            sources["steps"] = f"read_parquet({_literal(str(base / STEPS_DIR / '*.parquet'))})"
+        if not ds.manifest.legacy:
+            sources["files"] = (
+                "(SELECT path, session_id, bytes, lower(hex(sha256)) AS sha256 FROM "
+                f"read_parquet({_literal(str(base / FILE_TABLE))}) WHERE path IS NOT NULL)"
+            )
+        for view, source in sources.items():
+            if wanted is None or view in wanted:
+                _view(con, view, source)
         con.execute("SET lock_configuration = true")
         yield con
     finally:
@@ -60,13 +76,22 @@ def connect(root: str | os.PathLike[str]) -> Iterator[duckdb.DuckDBPyConnection]
 
 def run_query(root: str | os.PathLike[str], sql: str) -> pa.Table:
     """The result of one read-only SELECT over the dataset's views, as an Arrow table."""
-    with connect(root) as con:
+    with connect(root, sql) as con:
         check_select(con, sql)
         try:
             result = con.sql(sql).to_arrow_table()
         except duckdb.Error as err:
             raise DatasetError(f"query failed: {_one_line(str(err))}") from err
     return result
+
+
+def _table_names(con: duckdb.DuckDBPyConnection, sql: str) -> set[str]:
+    """The (lower-case) table names ``sql`` mentions; everything when it does not parse
+    (`check_select` then reports the parse error)."""
+    try:
+        return {name.lower() for name in con.get_table_names(sql)}
+    except duckdb.Error:
+        return {*ROW_TABLES, "steps", "files"}
 
 
 def check_select(con: duckdb.DuckDBPyConnection, sql: str) -> None:

@@ -1,19 +1,31 @@
-"""``dataset.json``: the manifest of a dataset directory (docs/format.md).
+"""The manifest of a dataset directory (docs/format.md): a small ``dataset.json`` head and the
+file table ``tables/files.parquet``.
 
-Content (JSON, sorted keys, indent 2, trailing newline, written atomically)::
+Head (JSON, sorted keys, indent 2, trailing newline, written atomically)::
 
-    {"format_version": "1.4.0", "name": ..., "created_by": "phri-data <version>",
-     "generator": {resolved generator config}, "sessions": [session ids in order],
-     "files": {"sessions/a.mcap": {"sha256": "<64 hex>", "bytes": 123}, ...},
-     "provenance": {"python": "3.11.7", "packages": {"mujoco": "4.1.0", ...}}}
+    {"format_version": "2.0.0", "name": ..., "created_by": "phri-data <version>",
+     "generator": {resolved generator config},
+     "provenance": {"python": "3.11.7", "packages": {"mujoco": "4.1.0", ...}},
+     "session_count": 2, "file_count": 7,
+     "file_table": {"path": "tables/files.parquet", "sha256": "<64 hex>", "bytes": 1234}}
 
-``provenance`` (added in 1.1.0, optional: a 1.0 manifest has none) names the versions of the
-packages that computed the numbers (`phri_data.provenance`).
+File table (`FILE_TABLE_SCHEMA`, Parquet): one row per listed session (``path`` null), in
+session order, then one row per listed file sorted by path (``session_id``: the session the
+file belongs to, `session_of`; null for a dataset-wide table). Its size does not enter the
+head beyond its own checksum, so opening a dataset of 10^6 sessions reads a few kB of JSON and
+a few Parquet columns, never a 300 MB JSON document (docs/scale.md).
 
-``files`` lists every data file by its relative POSIX path (no absolute paths, no ``..``,
-no backslashes). Compatibility follows semver on `FORMAT_VERSION`: a manifest of the same
-major version is read (older or newer minor/patch: minors only add optional content); another
-major version is refused with a DatasetError naming both versions.
+Format 1.x (`LEGACY_MAJOR`) kept everything in ``dataset.json``: ``sessions`` (the id list)
+and ``files`` (``{path: {"sha256", "bytes"}}``). Such a manifest is still read (the same
+`Manifest`); every writer writes 2.x, and `phri dataset repair` migrates a 1.x dataset.
+
+``provenance`` (optional: a 1.0 manifest has none) names the versions of the packages that
+computed the numbers (`phri_data.provenance`).
+
+Paths are relative POSIX paths (no absolute paths, no ``..``, no backslashes). Compatibility:
+a manifest of this major version or of `LEGACY_MAJOR` is read (older or newer minor/patch:
+minors only add optional content); another major version is refused with a DatasetError naming
+both versions.
 """
 
 from __future__ import annotations
@@ -23,10 +35,16 @@ import json
 import os
 import re
 from collections import Counter
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path, PurePosixPath, PureWindowsPath
 from typing import Any, Final
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
 
 from phri_data import __version__
 from phri_data.errors import DatasetError
@@ -35,24 +53,110 @@ from phri_data.provenance import FIELD as PROVENANCE
 from phri_data.provenance import provenance_problem
 from phri_data.schema.records import FORMAT_VERSION
 from phri_data.store.atomic import atomic_write_bytes, is_temporary
+from phri_data.store.tables import write_parquet
 
 MANIFEST_NAME: Final = "dataset.json"
+FILE_TABLE: Final = "tables/files.parquet"
+"""The file table (module docstring); like ``dataset.json`` itself it lists no entry of its own."""
+LEGACY_MAJOR: Final = 1
+"""Format major version whose ``dataset.json`` holds the session and file lists itself."""
 CREATED_BY: Final = f"phri-data {__version__}"
+FILE_TABLE_SCHEMA: Final = pa.schema(
+    [
+        ("session_id", pa.string()),
+        ("path", pa.string()),
+        ("bytes", pa.int64()),
+        ("sha256", pa.binary(32)),
+    ]
+)
+"""session_id: a listed session (``path`` null) or the owner of a file (null: dataset-wide);
+path: dataset-relative POSIX path; bytes: size; sha256: the 32-byte digest."""
+HEAD_KEYS: Final = frozenset(
+    {"format_version", "name", "created_by", "generator", PROVENANCE}
+    | {"session_count", "file_count", "file_table"}
+)
+LEGACY_KEYS: Final = frozenset(
+    {"format_version", "name", "created_by", "generator", PROVENANCE, "sessions", "files"}
+)
 _SEMVER: Final = re.compile(r"^(0|[1-9]\d*)\.(0|[1-9]\d*)\.(0|[1-9]\d*)$")
 _SHA256: Final = re.compile(r"^[0-9a-f]{64}$")
+_SESSION_FILE: Final = re.compile(r"^(?:sessions/(.+)\.mcap|tables/steps/(.+)\.parquet)$")
+_OWNER: Final = r"^(?:sessions/(?P<a>.+)\.mcap|tables/steps/(?P<b>.+)\.parquet)$"
+"""`session_of` as a vectorised pattern (group a: MCAP, b: steps table)."""
+_PLAIN_PATH: Final = r"^[A-Za-z0-9_][A-Za-z0-9_.-]*(/[A-Za-z0-9_][A-Za-z0-9_.-]*)*$"
+"""Paths that pass `check_relative_path` for sure (checked vectorised; others one by one)."""
+_SESSION_ID: Final = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
 
 
 @dataclass(frozen=True)
 class FileEntry:
-    """Checksum and size of one dataset file."""
+    """Checksum (64 lowercase hex) and size (bytes) of one dataset file."""
 
     sha256: str
     bytes: int
 
 
+class FileTable(Mapping[str, FileEntry]):
+    """The listed files as a read-only mapping path -> `FileEntry`, backed by Arrow columns.
+
+    Sums and prefix tests are vectorised (`total_bytes`, `any_under`); the path index is built
+    on the first lookup only (what `verify`, `merge` and `split` need, not `info` or `sql`).
+    """
+
+    def __init__(self, paths: pa.Array, sizes: pa.Array, digests: pa.Array) -> None:
+        self.paths, self.sizes, self.digests = paths, sizes, digests
+
+    @cached_property
+    def _entries(self) -> dict[str, FileEntry]:
+        return {
+            p: FileEntry(d.hex(), s)
+            for p, s, d in zip(
+                self.paths.to_pylist(),
+                self.sizes.to_pylist(),
+                self.digests.to_pylist(),
+                strict=True,
+            )
+        }
+
+    def __getitem__(self, rel: str) -> FileEntry:
+        return self._entries[rel]
+
+    def __contains__(self, rel: object) -> bool:
+        return rel in self._entries
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._entries)
+
+    def __len__(self) -> int:
+        return len(self.paths)
+
+    def total_bytes(self, suffix: str = "") -> int:
+        """Summed size of the files whose path ends with ``suffix``."""
+        sizes = self.sizes if not suffix else self.sizes.filter(pc.ends_with(self.paths, suffix))
+        return int(pc.sum(sizes).as_py() or 0)
+
+    def any_under(self, prefix: str) -> bool:
+        """True when some path starts with ``prefix``."""
+        return bool(pc.any(pc.starts_with(self.paths, prefix)).as_py())
+
+
+def total_bytes(files: Mapping[str, FileEntry], suffix: str = "") -> int:
+    """Summed size (bytes) of the listed files whose path ends with ``suffix``."""
+    if isinstance(files, FileTable):
+        return files.total_bytes(suffix)
+    return sum(e.bytes for rel, e in files.items() if rel.endswith(suffix))
+
+
+def any_under(files: Mapping[str, FileEntry], prefix: str) -> bool:
+    """True when a listed path starts with ``prefix``."""
+    if isinstance(files, FileTable):
+        return files.any_under(prefix)
+    return any(rel.startswith(prefix) for rel in files)
+
+
 @dataclass(frozen=True)
 class Manifest:
-    """Parsed ``dataset.json``; ``files`` maps relative POSIX paths to their `FileEntry`."""
+    """A parsed manifest (either layout); ``files`` maps relative POSIX paths to `FileEntry`."""
 
     name: str
     generator: Mapping[str, Any]
@@ -65,8 +169,13 @@ class Manifest:
     provenance: Any = None
     """Package versions behind the numbers (`phri_data.provenance`); None: not recorded."""
 
-    def to_json(self) -> dict[str, Any]:
-        """The JSON object (files sorted by path; no ``provenance`` key when None)."""
+    @property
+    def legacy(self) -> bool:
+        """True for a format 1.x manifest (lists inside ``dataset.json``; repair migrates)."""
+        return major_of(self.format_version) == LEGACY_MAJOR
+
+    def head(self, table: Mapping[str, Any]) -> dict[str, Any]:
+        """The ``dataset.json`` object naming the file table ``table`` (path, sha256, bytes)."""
         recorded = {} if self.provenance is None else {PROVENANCE: self.provenance}
         return {
             **self.extra,
@@ -75,11 +184,37 @@ class Manifest:
             "name": self.name,
             "created_by": self.created_by,
             "generator": dict(self.generator),
-            "sessions": list(self.sessions),
-            "files": {
-                p: {"sha256": e.sha256, "bytes": e.bytes} for p, e in sorted(self.files.items())
-            },
+            "session_count": len(self.sessions),
+            "file_count": len(self.files),
+            "file_table": dict(table),
         }
+
+    def file_table(self) -> pa.Table:
+        """The file table (`FILE_TABLE_SCHEMA`): sessions in order, then files by path."""
+        paths = sorted(self.files)
+        entries = [self.files[p] for p in paths]
+        n = len(self.sessions)
+        return pa.table(
+            {
+                "session_id": [*self.sessions, *(session_of(p) for p in paths)],
+                "path": [None] * n + paths,
+                "bytes": [None] * n + [e.bytes for e in entries],
+                "sha256": [None] * n + [bytes.fromhex(e.sha256) for e in entries],
+            },
+            schema=FILE_TABLE_SCHEMA,
+        )
+
+
+def major_of(version: str) -> int:
+    """The major number of a semver string (-1 if it has none)."""
+    m = _SEMVER.match(version)
+    return -1 if m is None else int(m.group(1))
+
+
+def session_of(rel: str) -> str | None:
+    """The session id of a per-session file path (MCAP or steps table), else None."""
+    m = _SESSION_FILE.match(rel)
+    return None if m is None else (m.group(1) or m.group(2))
 
 
 def sha256_file(path: str | os.PathLike[str], chunk_bytes: int = 1 << 20) -> str:
@@ -121,14 +256,16 @@ def dataset_path(dataset_dir: str | os.PathLike[str], rel: str, where: str = MAN
 
 def scan_files(dataset_dir: str | os.PathLike[str]) -> list[str]:
     """Relative POSIX paths of every regular file under the dataset, sorted; skips the
-    manifest itself, leftover temporary files of interrupted atomic writes and hidden folders
-    (names starting with ".", e.g. ``.repair-backup/``)."""
+    manifest itself (``dataset.json`` and the file table), leftover temporary files of
+    interrupted atomic writes and hidden folders (names starting with ".", e.g.
+    ``.repair-backup/``)."""
     root = Path(dataset_dir)
     out = []
     for p in sorted(root.rglob("*")):
         rel = p.relative_to(root).as_posix()
         hidden = any(part.startswith(".") for part in PurePosixPath(rel).parts[:-1])
-        if p.is_file() and rel != MANIFEST_NAME and not is_temporary(p) and not hidden:
+        own = rel in (MANIFEST_NAME, FILE_TABLE)
+        if p.is_file() and not own and not is_temporary(p) and not hidden:
             out.append(rel)
     return out
 
@@ -143,14 +280,15 @@ def write_manifest(
     provenance: Any = None,
     faults: Faults = NO_FAULTS,
 ) -> Manifest:
-    """Write ``dataset.json`` atomically, listing ``files`` (default: `scan_files`).
+    """Write the manifest (file table, then ``dataset.json``) listing ``files`` (default:
+    `scan_files`) in this package's format; the one writer of every command (`commit_manifest`).
 
     ``files`` may map paths to sha256 hex digests already computed (e.g. by the worker that
     wrote the file); other files are hashed here. Sizes are always read from disk.
     ``provenance``: the package versions behind the numbers (writers pass
     `current_provenance` or what they inherit; None writes no field). ``faults``: the stages
-    ``before-manifest`` and ``after-manifest`` (`phri_data.faults`), and those of
-    `atomic_write_bytes`.
+    ``before-manifest``, ``file-table`` and ``after-manifest`` (`phri_data.faults`), and those
+    of the atomic writes.
     """
     root = Path(dataset_dir)
     faults.reach(Stage.BEFORE_MANIFEST, root / MANIFEST_NAME)
@@ -159,15 +297,12 @@ def write_manifest(
     entries = {}
     for rel in rels:
         p = dataset_path(root, rel)
-        if not p.is_file():
-            raise DatasetError(f"{p}: listed in the manifest but not a file")
+        if rel in (MANIFEST_NAME, FILE_TABLE) or not p.is_file():
+            raise DatasetError(f"{p}: listed in the manifest but not a data file")
         sha = known.get(rel) or sha256_file(p)
         if not _SHA256.match(sha):
             raise DatasetError(f"{p}: sha256 {sha!r} is not 64 lowercase hex digits")
         entries[rel] = FileEntry(sha256=sha, bytes=p.stat().st_size)
-    why = None if provenance is None else provenance_problem(provenance)
-    if why:
-        raise DatasetError(f"{root / MANIFEST_NAME}: provenance {why}")
     manifest = Manifest(
         name=name,
         generator=dict(generator),
@@ -175,50 +310,88 @@ def write_manifest(
         files=entries,
         provenance=provenance,
     )
-    _check_sessions(list(manifest.sessions), root / MANIFEST_NAME)
+    return commit_manifest(root, manifest, faults)
+
+
+def commit_manifest(
+    dataset_dir: str | os.PathLike[str], manifest: Manifest, faults: Faults = NO_FAULTS
+) -> Manifest:
+    """Write ``manifest``: ``tables/files.parquet`` atomically (stage ``file-table`` once it is
+    in place), then ``dataset.json`` naming its sha256 and size (stage ``after-manifest``).
+    A crash in between leaves the old ``dataset.json``, whose checksum no longer matches the
+    table: readers refuse it in one line and `phri dataset repair` rewrites both."""
+    root = Path(dataset_dir)
+    where = root / MANIFEST_NAME
+    why = None if manifest.provenance is None else provenance_problem(manifest.provenance)
+    if why:
+        raise DatasetError(f"{where}: provenance {why}")
+    _check_sessions(list(manifest.sessions), where)
     try:
-        text = json.dumps(manifest.to_json(), sort_keys=True, indent=2, allow_nan=False)
+        head = manifest.head({"path": FILE_TABLE, "sha256": "0" * 64, "bytes": 0})
+        json.dumps(head, allow_nan=False)
     except (TypeError, ValueError) as err:
-        raise DatasetError(f"{root / MANIFEST_NAME}: generator config is not JSON: {err}") from err
-    atomic_write_bytes(root / MANIFEST_NAME, (text + "\n").encode("utf-8"), faults)
-    faults.reach(Stage.AFTER_MANIFEST, root / MANIFEST_NAME)
+        raise DatasetError(f"{where}: generator config is not JSON: {err}") from err
+    write_parquet(root / FILE_TABLE, manifest.file_table(), faults)
+    faults.reach(Stage.FILE_TABLE, root / FILE_TABLE)
+    table = root / FILE_TABLE
+    head = manifest.head(
+        {"path": FILE_TABLE, "sha256": sha256_file(table), "bytes": table.stat().st_size}
+    )
+    text = json.dumps(head, sort_keys=True, indent=2, allow_nan=False)
+    atomic_write_bytes(where, (text + "\n").encode("utf-8"), faults)
+    faults.reach(Stage.AFTER_MANIFEST, where)
     return manifest
 
 
-def read_manifest(dataset_dir: str | os.PathLike[str]) -> Manifest:
-    """Read and validate ``dataset.json``; DatasetError naming the file and bad field."""
+def read_head(dataset_dir: str | os.PathLike[str]) -> dict[str, Any]:
+    """The ``dataset.json`` object, parsed but not checked; DatasetError naming the file."""
     path = Path(dataset_dir) / MANIFEST_NAME
     if not path.is_file():
         raise DatasetError(f"{path}: not found (is {dataset_dir} a phri-data dataset?)")
     try:
-        obj = json.loads(path.read_text(encoding="utf-8"))
+        obj = json.loads(path.read_bytes())
     except (OSError, UnicodeDecodeError, RecursionError) as err:
         raise DatasetError(f"{path}: unreadable: {type(err).__name__}: {err}") from err
     except json.JSONDecodeError as err:
         raise DatasetError(f"{path}: invalid JSON at line {err.lineno}: {err.msg}") from err
     if not isinstance(obj, dict):
         raise DatasetError(f"{path}: top level must be a JSON object, got {type(obj).__name__}")
+    return obj
+
+
+def read_manifest(dataset_dir: str | os.PathLike[str]) -> Manifest:
+    """Read and validate the manifest (either layout); DatasetError naming the file and the
+    bad field (of ``dataset.json`` or, by row, of the file table)."""
+    root = Path(dataset_dir)
+    path = root / MANIFEST_NAME
+    obj = read_head(root)
     version = _field(obj, "format_version", str, path)
     check_format_version(version, str(path))
-    files_obj = _field(obj, "files", dict, path)
-    files = {}
-    for rel, entry in files_obj.items():
-        check_relative_path(rel, str(path))
-        if not isinstance(entry, dict):
-            raise DatasetError(f"{path}: files[{rel!r}] must be an object")
-        sha, size = entry.get("sha256"), entry.get("bytes")
-        if not isinstance(sha, str) or not _SHA256.match(sha):
-            raise DatasetError(f"{path}: files[{rel!r}].sha256 = {sha!r} is not 64 hex digits")
-        if not isinstance(size, int) or isinstance(size, bool) or size < 0:
-            raise DatasetError(f"{path}: files[{rel!r}].bytes = {size!r} is not a size")
-        files[rel] = FileEntry(sha256=sha, bytes=size)
-    sessions = _field(obj, "sessions", list, path)
-    _check_sessions(sessions, path)
+    files: Mapping[str, FileEntry]
+    if major_of(version) == LEGACY_MAJOR:
+        files = _legacy_files(_field(obj, "files", dict, path), path)
+        sessions = _field(obj, "sessions", list, path)
+        _check_sessions(sessions, path)
+        known = LEGACY_KEYS
+    else:
+        ref = _field(obj, "file_table", dict, path)
+        ft, sessions, problems = parse_file_table(
+            read_file_table(root, ref), str(root / FILE_TABLE)
+        )
+        if problems:
+            raise DatasetError(f"{root / FILE_TABLE}: {problems[0]}")
+        files = ft
+        for key, count in (("session_count", len(sessions)), ("file_count", len(ft))):
+            if _field(obj, key, int, path) != count:
+                raise DatasetError(
+                    f"{path}: field {key!r} = {obj[key]} but {FILE_TABLE} lists {count} "
+                    "(run `phri dataset repair`)"
+                )
+        known = HEAD_KEYS
     provenance = obj.get(PROVENANCE)
     why = None if provenance is None else provenance_problem(provenance)
     if why:
         raise DatasetError(f"{path}: field {PROVENANCE!r} {why}")
-    known = {"format_version", "name", "created_by", "generator", "sessions", "files", PROVENANCE}
     return Manifest(
         format_version=version,
         name=_field(obj, "name", str, path),
@@ -231,14 +404,139 @@ def read_manifest(dataset_dir: str | os.PathLike[str]) -> Manifest:
     )
 
 
+def read_file_table(dataset_dir: str | os.PathLike[str], ref: Mapping[str, Any]) -> pa.Table:
+    """The file table that ``dataset.json``'s ``file_table`` field (``ref``) names, checked
+    against its size and sha256; DatasetError naming the file and what differs."""
+    root = Path(dataset_dir)
+    head = root / MANIFEST_NAME
+    rel, sha, size = ref.get("path"), ref.get("sha256"), ref.get("bytes")
+    if not isinstance(rel, str):
+        raise DatasetError(f"{head}: file_table.path = {rel!r:.60} is not a path")
+    if not isinstance(sha, str) or not _SHA256.match(sha):
+        raise DatasetError(f"{head}: file_table.sha256 = {sha!r:.70} is not 64 hex digits")
+    if not isinstance(size, int) or isinstance(size, bool) or size < 0:
+        raise DatasetError(f"{head}: file_table.bytes = {size!r:.40} is not a size")
+    path = dataset_path(root, rel, str(head))
+    hint = "(an interrupted write or a damaged file: run `phri dataset repair`)"
+    try:
+        data = path.read_bytes()
+    except OSError as err:
+        raise DatasetError(f"{path}: named by {MANIFEST_NAME} but unreadable: {err}") from err
+    if len(data) != size:
+        raise DatasetError(f"{path}: {len(data)} bytes, {MANIFEST_NAME} says {size} {hint}")
+    if hashlib.sha256(data).hexdigest() != sha:
+        raise DatasetError(f"{path}: sha256 differs from {MANIFEST_NAME} {hint}")
+    return parquet_file_table(data, path)
+
+
+def parquet_file_table(data: bytes, where: Path) -> pa.Table:
+    """Parse a file table's bytes; DatasetError unless it has `FILE_TABLE_SCHEMA`'s columns."""
+    try:
+        table = pq.read_table(pa.BufferReader(data))
+    except (pa.ArrowException, OSError, ValueError) as err:
+        raise DatasetError(f"{where}: not a readable Parquet file: {err}") from err
+    for f in FILE_TABLE_SCHEMA:
+        if f.name not in table.column_names:
+            raise DatasetError(f"{where}: missing column {f.name!r}")
+        if table.schema.field(f.name).type != f.type:
+            got = table.schema.field(f.name).type
+            raise DatasetError(f"{where}: column {f.name!r} is {got}, expected {f.type}")
+    return table
+
+
+def parse_file_table(table: pa.Table, where: str) -> tuple[FileTable, tuple[str, ...], list[str]]:
+    """The valid files and sessions of a file table, and one problem per invalid row (row
+    number, field, value: the row is left out). Vectorised; paths outside the plain pattern
+    are checked one by one with `check_relative_path`."""
+    sid = table.column("session_id").combine_chunks()
+    path = table.column("path").combine_chunks()
+    size = table.column("bytes").combine_chunks()
+    digest = table.column("sha256").combine_chunks()
+    marker = _mask(pc.is_null(path))
+    problems: dict[int, str] = {}
+
+    def flag(mask: np.ndarray, message: Any) -> None:
+        for i in np.flatnonzero(mask):
+            problems.setdefault(int(i), message(int(i)))
+
+    plain_id = _mask(pc.match_substring_regex(sid, _SESSION_ID)) & ~_mask(
+        pc.match_substring(sid, "..")
+    )
+    flag(marker & ~plain_id, lambda i: f"row {i}: session_id {sid[i].as_py()!r} is not valid")
+    extra = _mask(pc.is_valid(size)) | _mask(pc.is_valid(digest))
+    flag(marker & extra, lambda i: f"row {i}: a session row has bytes or sha256")
+    flag(~marker & _mask(pc.is_null(digest)), lambda i: f"row {i}: sha256 is null")
+    negative = _mask(pc.is_null(size)) | _mask(pc.less(size, 0))
+    flag(~marker & negative, lambda i: f"row {i}: bytes = {size[i].as_py()!r} is not a size")
+    parts = pc.extract_regex(path, _OWNER)
+    a, b = parts.field("a"), parts.field("b")
+    none = pa.scalar(None, pa.string())
+    owner = pc.if_else(pc.is_valid(parts), pc.if_else(pc.not_equal(a, ""), a, b), none)
+    wrong = ~_mask(pc.equal(owner, sid)) & (_mask(pc.is_valid(owner)) | _mask(pc.is_valid(sid)))
+    flag(
+        ~marker & wrong,
+        lambda i: (
+            f"row {i}: session_id {sid[i].as_py()!r} is not the session of {path[i].as_py()!r}"
+        ),
+    )
+    plain = _mask(pc.match_substring_regex(path, _PLAIN_PATH))
+    for i in np.flatnonzero(~marker & ~plain):
+        try:
+            check_relative_path(str(path[i].as_py()), f"row {i}")
+        except DatasetError as err:
+            problems.setdefault(int(i), f"{err} (entry ignored)")
+    good = np.ones(len(table), bool)
+    good[list(problems)] = False
+    for mask, column, what in ((marker, sid, "session id"), (~marker, path, "path")):
+        keep = np.flatnonzero(mask & good)
+        values = column.take(pa.array(keep)).to_pylist()
+        for i, n in zip(keep, _repeat_counts(values), strict=True):
+            if n:
+                problems[int(i)] = f"row {i}: duplicate {what} {column[int(i)].as_py()!r}"
+                good[i] = False
+    files = pa.array(np.flatnonzero(~marker & good))
+    sessions = sid.take(pa.array(np.flatnonzero(marker & good))).to_pylist()
+    ft = FileTable(path.take(files), size.take(files), digest.take(files))
+    return ft, tuple(str(s) for s in sessions), [problems[i] for i in sorted(problems)]
+
+
+def _mask(array: pa.Array) -> np.ndarray:
+    return np.asarray(pc.fill_null(array, False).to_numpy(zero_copy_only=False), dtype=bool)
+
+
+def _repeat_counts(values: list[Any]) -> list[int]:
+    """For each value, how many times it occurred before (0: first occurrence)."""
+    seen: Counter[Any] = Counter()
+    out = []
+    for v in values:
+        out.append(seen[v])
+        seen[v] += 1
+    return out
+
+
+def _legacy_files(files_obj: dict[str, Any], path: Path) -> dict[str, FileEntry]:
+    files = {}
+    for rel, entry in files_obj.items():
+        check_relative_path(rel, str(path))
+        if not isinstance(entry, dict):
+            raise DatasetError(f"{path}: files[{rel!r}] must be an object")
+        sha, size = entry.get("sha256"), entry.get("bytes")
+        if not isinstance(sha, str) or not _SHA256.match(sha):
+            raise DatasetError(f"{path}: files[{rel!r}].sha256 = {sha!r} is not 64 hex digits")
+        if not isinstance(size, int) or isinstance(size, bool) or size < 0:
+            raise DatasetError(f"{path}: files[{rel!r}].bytes = {size!r} is not a size")
+        files[rel] = FileEntry(sha256=sha, bytes=size)
+    return files
+
+
 def check_format_version(version: str, where: str = MANIFEST_NAME) -> None:
-    """Accept ``version`` if it is semver with the same major as `FORMAT_VERSION`."""
+    """Accept ``version`` if it is semver with the major of `FORMAT_VERSION` or `LEGACY_MAJOR`."""
     m = _SEMVER.match(version)
     if m is None:
         raise DatasetError(f"{where}: format_version {version!r} is not MAJOR.MINOR.PATCH")
-    ours = int(FORMAT_VERSION.split(".")[0])
+    ours = major_of(FORMAT_VERSION)
     major = int(m.group(1))
-    if major != ours:
+    if major not in (ours, LEGACY_MAJOR):
         newer = "a newer" if major > ours else "an older"
         raise DatasetError(
             f"{where}: format_version {version} is {newer} major version than this "
@@ -264,7 +562,7 @@ def _field(obj: dict[str, Any], key: str, kind: type, path: Path) -> Any:
     if key not in obj:
         raise DatasetError(f"{path}: missing field {key!r}")
     value = obj[key]
-    if not isinstance(value, kind):
+    if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
         raise DatasetError(f"{path}: field {key!r} must be a {kind.__name__}, got {value!r:.80}")
     return value
 

@@ -8,8 +8,6 @@ split) also check every sha256 while copying.
 
 from __future__ import annotations
 
-import re
-from collections import Counter
 from pathlib import Path
 from typing import Final
 
@@ -19,10 +17,8 @@ import pyarrow.compute as pc
 
 from phri_data.errors import DatasetError
 from phri_data.store.dataset_tables import CORRECTIONS_TABLE, PLANS_TABLE, SESSIONS_TABLE
-from phri_data.store.manifest import (
-    MANIFEST_NAME,
-    Manifest,
-)
+from phri_data.store.manifest import MANIFEST_NAME, Manifest
+from phri_data.store.manifest import session_of as session_of  # re-exported
 from phri_data.store.tables import check_session_id
 
 BACKUP_DIR: Final = ".repair-backup"
@@ -35,7 +31,6 @@ ROW_TABLES: Final = {
 """The dataset-wide tables by view name."""
 STEPS_DIR: Final = "tables/steps"
 REQUIRED_SESSION_COLUMNS: Final = ("session_id", "task")
-_SESSION_FILE: Final = re.compile(r"^(?:sessions/(.+)\.mcap|tables/steps/(.+)\.parquet)$")
 
 
 def mcap_rel(session_id: str) -> str:
@@ -46,12 +41,6 @@ def mcap_rel(session_id: str) -> str:
 def steps_rel(session_id: str) -> str:
     """``tables/steps/<id>.parquet``."""
     return f"{STEPS_DIR}/{check_session_id(session_id)}.parquet"
-
-
-def session_of(rel: str) -> str | None:
-    """The session id of a per-session file path (MCAP or steps table), else None."""
-    m = _SESSION_FILE.match(rel)
-    return None if m is None else (m.group(1) or m.group(2))
 
 
 def nonfinite_rows(column: pa.ChunkedArray | pa.Array) -> np.ndarray:
@@ -88,20 +77,28 @@ def nonfinite_problems(table: pa.Table, label_column: str = "session_id") -> lis
 def check_sessions_table(table: pa.Table, manifest: Manifest, where: Path) -> None:
     """Raise DatasetError unless ``table`` has the required columns, valid and unique session
     ids, no row of a session the manifest does not list, and only finite numbers (a listed
-    session without a row is a problem of that session, `Dataset.check_session`)."""
+    session without a row is a problem of that session, `Dataset.check_session`). Vectorised:
+    ~0.1 s for 10^5 rows."""
     missing = [c for c in REQUIRED_SESSION_COLUMNS if c not in table.column_names]
     if missing:
         raise DatasetError(f"{where}: missing columns {missing}")
-    ids = table.column("session_id").to_pylist()
-    for i, sid in enumerate(ids):
-        if not isinstance(sid, str) or not sid:
-            raise DatasetError(f"{where}: row {i}: field 'session_id' = {sid!r} is invalid")
-    counts = Counter(ids)
-    dupes = sorted(str(i) for i, n in counts.items() if n > 1)
-    if dupes:
-        raise DatasetError(f"{where}: duplicate session ids {dupes[:5]}")
-    extra = sorted(set(counts) - set(manifest.sessions))
-    if extra:
+    ids = table.column("session_id")
+    if not pa.types.is_string(ids.type) or ids.null_count:
+        bad = ids.to_pylist()
+        i = next((i for i, v in enumerate(bad) if not isinstance(v, str) or not v), 0)
+        raise DatasetError(f"{where}: row {i}: field 'session_id' = {bad[i]!r} is invalid")
+    empty = pc.equal(pc.utf8_length(ids), 0)
+    if pc.any(empty).as_py():
+        i = int(pc.index(empty, True).as_py())
+        raise DatasetError(f"{where}: row {i}: field 'session_id' = '' is invalid")
+    if pc.count_distinct(ids).as_py() != len(ids):
+        counts = pc.value_counts(ids).flatten()
+        dupes = pc.filter(counts[0], pc.greater(counts[1], 1)).to_pylist()
+        raise DatasetError(f"{where}: duplicate session ids {sorted(dupes)[:5]}")
+    listed = pa.array(manifest.sessions, pa.string())
+    unlisted = pc.invert(pc.is_in(ids, value_set=listed))
+    if pc.any(unlisted).as_py():
+        extra = sorted(pc.filter(ids, unlisted).to_pylist())
         raise DatasetError(f"{where}: rows of sessions not in {MANIFEST_NAME}: {extra[:5]}")
     problems = nonfinite_problems(table)
     if problems:

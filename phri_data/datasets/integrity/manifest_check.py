@@ -1,16 +1,21 @@
-"""Read a possibly damaged ``dataset.json`` entry by entry (for `verify` and `repair`).
+"""Read a possibly damaged manifest entry by entry (for `verify` and `repair`).
 
 `read_manifest` (the readers' path) refuses a manifest at its first bad field. `lenient_manifest`
-instead reports every bad field and keeps what is valid, so that verify can list all problems
-and repair can rebuild around them. A manifest of another major ``format_version`` is *fatal*:
-its layout cannot be interpreted, so nothing else is reported or touched.
+instead reports every bad field (of ``dataset.json``, and row by row of the file table
+``tables/files.parquet``) and keeps what is valid, so that verify can list all problems and
+repair can rebuild around them; a file table whose checksum differs from the head (a crash
+between the two writes) is still read, the difference reported. A format 1.x manifest is read
+from its JSON lists. A manifest of another major ``format_version`` is *fatal*: its layout
+cannot be interpreted, so nothing else is reported or touched.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Final
@@ -20,18 +25,23 @@ from phri_data.provenance import FIELD as PROVENANCE
 from phri_data.provenance import provenance_problem
 from phri_data.schema.records import FORMAT_VERSION
 from phri_data.store.manifest import (
+    FILE_TABLE,
+    HEAD_KEYS,
+    LEGACY_KEYS,
+    LEGACY_MAJOR,
     MANIFEST_NAME,
     FileEntry,
     Manifest,
     check_format_version,
     check_relative_path,
+    dataset_path,
+    major_of,
+    parquet_file_table,
+    parse_file_table,
 )
 from phri_data.store.tables import check_session_id
 
 _SHA256: Final = re.compile(r"^[0-9a-f]{64}$")
-_KNOWN: Final = frozenset(
-    {"format_version", "name", "created_by", "generator", "sessions", "files", PROVENANCE}
-)
 
 
 @dataclass
@@ -70,8 +80,13 @@ def lenient_manifest(dataset_dir: str | os.PathLike[str]) -> ManifestCheck:
                 return ManifestCheck(None, [message], fatal=True)
             problems.append(message)
             version = FORMAT_VERSION
-    files = _files(obj.get("files"), problems)
-    sessions = _sessions(obj.get("sessions"), problems)
+    legacy = major_of(version) == LEGACY_MAJOR
+    files: Mapping[str, FileEntry]
+    if legacy:
+        files = _files(obj.get("files"), problems)
+        sessions = _sessions(obj.get("sessions"), problems)
+    else:
+        files, sessions = _file_table(Path(dataset_dir), obj, problems)
     name = _typed(obj, "name", str, "", problems)
     created_by = _typed(obj, "created_by", str, "", problems)
     generator = _typed(obj, "generator", dict, {}, problems)
@@ -87,10 +102,39 @@ def lenient_manifest(dataset_dir: str | os.PathLike[str]) -> ManifestCheck:
         files=files,
         format_version=version,
         created_by=created_by,
-        extra={k: v for k, v in obj.items() if k not in _KNOWN},
+        extra={k: v for k, v in obj.items() if k not in (LEGACY_KEYS if legacy else HEAD_KEYS)},
         provenance=provenance,
     )
     return ManifestCheck(manifest, problems)
+
+
+def _file_table(
+    root: Path, obj: dict[str, Any], problems: list[str]
+) -> tuple[Mapping[str, FileEntry], list[str]]:
+    """The valid rows of the file table ``obj`` names (none when it cannot be read)."""
+    ref = obj.get("file_table")
+    if not isinstance(ref, dict):
+        problems.append(f"field 'file_table' must be an object, got {ref!r:.60}")
+        return {}, []
+    rel, sha, size = ref.get("path"), ref.get("sha256"), ref.get("bytes")
+    try:
+        path = dataset_path(root, rel if isinstance(rel, str) else FILE_TABLE, "file_table")
+        data = path.read_bytes()
+        table = parquet_file_table(data, Path(path.relative_to(root)))
+    except (DatasetError, OSError) as err:
+        problems.append(f"file table {rel!r:.60}: {err}")
+        return {}, []
+    if size != len(data) or sha != hashlib.sha256(data).hexdigest():
+        problems.append(
+            f"{rel}: {len(data)} bytes and a sha256 that differ from file_table "
+            f"({size!r:.20} bytes): an interrupted write or a changed file"
+        )
+    ft, sessions, bad = parse_file_table(table, str(rel))
+    problems += [f"{rel}: {p}" for p in bad]
+    for key, count in (("session_count", len(sessions)), ("file_count", len(ft))):
+        if obj.get(key) != count:
+            problems.append(f"field {key!r} = {obj.get(key)!r:.20}, the file table lists {count}")
+    return ft, list(sessions)
 
 
 def _files(value: Any, problems: list[str]) -> dict[str, FileEntry]:
@@ -121,6 +165,7 @@ def _sessions(value: Any, problems: list[str]) -> list[str]:
         problems.append(f"field 'sessions' must be a list, got {value!r:.60}")
         return []
     out: list[str] = []
+    seen: set[str] = set()
     for sid in value:
         try:
             if not isinstance(sid, str):
@@ -129,9 +174,10 @@ def _sessions(value: Any, problems: list[str]) -> list[str]:
         except DatasetError as err:
             problems.append(f"sessions: {err}")
             continue
-        if sid in out:
+        if sid in seen:
             problems.append(f"sessions: duplicate session id {sid!r}")
             continue
+        seen.add(sid)
         out.append(sid)
     return out
 

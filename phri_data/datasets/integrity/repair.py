@@ -19,7 +19,9 @@ In order:
 5. ``sessions``, ``corrections`` and ``plans`` tables: a missing, unreadable or changed table is
    rebuilt for every session; otherwise only the sessions whose rows are invalid or missing are
    (`regenerate.session_rows`; the other rows are kept as they are).
-6. ``dataset.json`` is rewritten: re-hashed entries for the files repair wrote or validated,
+6. The manifest (``tables/files.parquet`` and ``dataset.json``) is rewritten in this package's
+   layout (a format 1.x dataset is migrated: its lists move into the file table): re-hashed
+   entries for the files repair wrote or validated,
    the old entry for a file it could not fix (so `verify` keeps reporting it), no entry for an
    unsafe path (``..``, absolute) or a recovered incomplete session. ``provenance`` is kept as
    read (the MCAPs, computed by those versions, are the source of truth; a 1.0 manifest stays
@@ -32,7 +34,6 @@ could not be fixed is returned as problems (`RepairReport.unfixed`).
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -53,12 +54,15 @@ from phri_data.errors import DatasetError
 from phri_data.faults import Faults, Stage
 from phri_data.provenance import current_provenance
 from phri_data.schema.records import FORMAT_VERSION
-from phri_data.store.atomic import atomic_write_bytes, is_temporary, temporary_path
+from phri_data.store.atomic import is_temporary, temporary_path
 from phri_data.store.manifest import (
     CREATED_BY,
+    FILE_TABLE,
     MANIFEST_NAME,
     FileEntry,
     Manifest,
+    commit_manifest,
+    read_manifest,
     scan_files,
     sha256_file,
 )
@@ -247,19 +251,26 @@ def _write_manifest(s: RepairState) -> None:
         extra=old.extra,
         provenance=old.provenance,
     )
-    try:
-        text = json.dumps(new.to_json(), sort_keys=True, indent=2, allow_nan=False) + "\n"
-    except (TypeError, ValueError) as err:
-        raise DatasetError(f"{s.root / MANIFEST_NAME}: cannot be rewritten: {err}") from err
-    path = s.root / MANIFEST_NAME
-    if path.is_file() and path.read_bytes() == text.encode():
+    if _unchanged(s.root, new):
         return
+    path = s.root / MANIFEST_NAME
     s.backup.faults.reach(Stage.BEFORE_MANIFEST, path)
-    if path.is_file():
-        s.backup.keep(MANIFEST_NAME)
-    atomic_write_bytes(path, text.encode(), s.backup.faults)
-    s.backup.faults.reach(Stage.AFTER_MANIFEST, path)
-    s.backup.note(MANIFEST_NAME, f"rewritten: {len(s.sessions)} sessions, {len(files)} files")
+    for rel in (FILE_TABLE, MANIFEST_NAME):
+        if (s.root / rel).is_file():
+            s.backup.keep(rel)
+    commit_manifest(s.root, new, s.backup.faults)
+    what = f"migrated from format {old.format_version}: " if old.legacy else "rewritten: "
+    s.backup.note(MANIFEST_NAME, f"{what}{len(s.sessions)} sessions, {len(files)} files")
+
+
+def _unchanged(root: Path, new: Manifest) -> bool:
+    """True when the manifest on disk reads back (strictly, in this layout) as ``new``."""
+    try:
+        now = read_manifest(root)
+    except DatasetError:
+        return False
+    same = (now.sessions, dict(now.files), now.head({})) == (new.sessions, new.files, new.head({}))
+    return not now.legacy and same
 
 
 def _newer(a: str, b: str) -> str:
