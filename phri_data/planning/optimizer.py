@@ -192,7 +192,7 @@ class TrajectoryOptimizer:
             waypoints_rad=run.waypoints(candidates[best]),
             cost=costs[best],
             initial_cost=costs[0],
-            n_evaluations=run.n_evaluations + len(costs),
+            n_evaluations=run.n_evaluations,
             n_iterations=run.n_iterations,
             height_penalty_active=penalty,
             message=run.message,
@@ -309,6 +309,7 @@ class _Run:
         self.n_iterations = 0
         self.message = "initial guess"
         self._u_inv_cache: Array | None = None
+        self._exact: dict[tuple[bool, bytes], float] = {}
 
     def waypoints(self, x: Array) -> Array:
         """Full waypoints (W, 7) for the flattened interior x."""
@@ -321,8 +322,28 @@ class _Run:
         return [x0, *self.ends]
 
     def exact_cost(self, x: Array, penalty: bool) -> float:
-        """θᵀΦ with the exact features (+ the height penalty when active) at x."""
+        """θᵀΦ with the exact features (+ the height penalty when active) at x: the value an
+        exact stage already computed at these very x bytes, else one evaluation (the same
+        function, so the same number bit for bit)."""
+        known = self._exact.get((penalty, x.tobytes()))
+        if known is not None:
+            return known
+        self.n_evaluations += 1
         return self.opt._objective(self.theta, self.xi0.copy(), 0.0, penalty)(x)[0]
+
+    def _recording(
+        self, fun: Callable[[Array], tuple[float, Array]], smoothing: float, penalty: bool
+    ) -> Callable[[Array], tuple[float, Array]]:
+        """`fun`, remembering its exact values (smoothing 0) by (penalty, x bytes)."""
+        if smoothing != 0.0:
+            return fun
+
+        def recorded(x: Array) -> tuple[float, Array]:
+            cost, grad = fun(x)
+            self._exact[(penalty, np.asarray(x, dtype=np.float64).tobytes())] = cost
+            return cost, grad
+
+        return recorded
 
     def stage(
         self, x: Array, smoothing: float, max_iter: int, penalty: bool, whiten: bool = False
@@ -333,7 +354,9 @@ class _Run:
         (the efficiency Hessian / 2), unbounded; if the end point leaves the joint limits the
         stage is rerun in joint coordinates with the bounds.
         """
-        fun = self.opt._objective(self.theta, self.xi0.copy(), smoothing, penalty)
+        fun = self._recording(
+            self.opt._objective(self.theta, self.xi0.copy(), smoothing, penalty), smoothing, penalty
+        )
         if whiten:
             u_inv = self._u_inv()
             shape = (len(u_inv), N_JOINTS)

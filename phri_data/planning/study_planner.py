@@ -45,6 +45,7 @@ from typing import Final
 import numpy as np
 from numpy.typing import NDArray
 
+from phri_data.errors import TaskError
 from phri_data.planning.optimizer import TrajectoryOptimizer
 from phri_data.planning.trajectory import Trajectory
 from phri_data.robot.kinematics import ArmKinematics
@@ -82,13 +83,38 @@ class StudyCostFeatures:
     def features_and_gradients(
         self, xi: Array, kinematics: ArmKinematics, *, smoothing: float = 0.0
     ) -> tuple[Array, Array]:
-        """Φ_c(ξ) (F,) and ∂Φ_c/∂ξ (F, W, 7)."""
-        values, grads = self.task.features_and_gradients(xi, kinematics, smoothing=smoothing)
-        for k, name in enumerate(self.task.feature_names):
-            if name in feat.KEEPOUT_FEATURES:
+        """Φ_c(ξ) (F,) and ∂Φ_c/∂ξ (F, W, 7).
+
+        With a keep-out feature, every term comes from one batch of FK + Jacobians over the
+        keep-out sub-steps (waypoints 1..W−1 are their s = 4 sub-steps, as in
+        `phri_data.tasks.features.evaluate_with_gradients`): the same numbers, bit for bit, as
+        the task's features with the keep-out rows replaced by
+        `phri_data.tasks.features.speed_weighted_keepout`, at half the kinematics.
+        """
+        names = self.task.feature_names
+        if not any(name in feat.KEEPOUT_FEATURES for name in names):
+            return self.task.features_and_gradients(xi, kinematics, smoothing=smoothing)
+        xi = feat.check_waypoints(xi)
+        if not (np.isfinite(smoothing) and smoothing >= 0.0):
+            raise TaskError(f"smoothing must be a finite number >= 0, got {smoothing}")
+        w = len(xi)
+        pos, rot, jac = kinematics.ee_poses_and_jacobians(
+            feat.substep_configs(xi).reshape(-1, xi.shape[1])
+        )
+        at_wp = np.arange(w - 1) * feat.KEEPOUT_SUBSTEPS + (feat.KEEPOUT_SUBSTEPS - 1)
+        values = np.zeros(len(names))
+        grads = np.zeros((len(names), w, xi.shape[1]))
+        for k, name in enumerate(names):
+            if name == "efficiency":
+                values[k], grads[k] = feat.efficiency(xi)
+            elif name == "cup":
+                values[k], grads[k, 1:] = feat.cup_terms(rot[at_wp], jac[at_wp], smoothing)
+            elif name == "table":
+                values[k], grads[k, 1:] = feat.table_terms(pos[at_wp], jac[at_wp])
+            else:
                 center = self.laptop_center_m if name == "laptop" else self.human_center_m
-                values[k], grads[k] = feat.speed_weighted_keepout(
-                    xi, kinematics, center, feat.KEEPOUT_RADIUS_M, smoothing
+                values[k], grads[k] = feat.speed_weighted_keepout_terms(
+                    xi, pos, jac, center, feat.KEEPOUT_RADIUS_M, smoothing
                 )
         return values, grads
 

@@ -250,9 +250,23 @@ def speed_weighted_keepout(
     ‖·‖ is differentiated as Δ/‖Δ‖ (0 for a zero-length interval).
     """
     xi = _prepare(("efficiency",), xi, smoothing)
-    w = len(xi)
     configs = substep_configs(xi).reshape(-1, N_JOINTS)
     pos, _, jac = kinematics.ee_poses_and_jacobians(configs)
+    return speed_weighted_keepout_terms(xi, pos, jac, center_m, radius_m, smoothing)
+
+
+def speed_weighted_keepout_terms(
+    xi: Array,
+    pos: Array,
+    jac: Array,
+    center_m: Sequence[float],
+    radius_m: float = KEEPOUT_RADIUS_M,
+    smoothing: float = 0.0,
+) -> tuple[float, Array]:
+    """`speed_weighted_keepout` from the EE positions (N, 3) and Jacobians (N, 6, 7) of
+    ``substep_configs(xi)`` ((W−1)·4 configurations, in that order), already computed (e.g.
+    for other features of the same ξ (W, 7), checked)."""
+    w = len(xi)
     d = pos[:, :2] - np.asarray(center_m, dtype=np.float64)[:2]
     dist = np.hypot(d[:, 0], d[:, 1])
     value, slope = smooth_hinge(radius_m - dist, smoothing)
