@@ -47,6 +47,11 @@ CHUNK_TARGET_BYTES = 1 << 20
 """Uncompressed chunk size (1 MiB) at which a chunk is cut."""
 MESSAGE_HEAD = struct.Struct("<BQHIQQ")
 """Message record head: opcode, record length, channel, sequence, log time, publish time."""
+CHUNK_HEAD = struct.Struct("<BQQQQII4sQ")
+"""Chunk record head (zstd): opcode, record length, start/end time, uncompressed size and CRC,
+compression name length and name, compressed size."""
+INDEX_HEAD = struct.Struct("<BQHI")
+"""MessageIndex record head: opcode, record length, channel, entries' byte length."""
 
 
 @dataclass(frozen=True)
@@ -155,48 +160,42 @@ class PendingChunk:
     def append(self, *pieces: bytes | memoryview) -> None:
         """Append serialised records (after indexing them)."""
         self.pieces += pieces
-        self.size += sum(memoryview(p).nbytes for p in pieces)
+        self.size += sum(p.nbytes if isinstance(p, memoryview) else len(p) for p in pieces)
 
     def encode(
         self, compressor: zstandard.ZstdCompressor, position: int
     ) -> tuple[bytes, ChunkIndex]:
         """(Chunk record + its MessageIndex records, ChunkIndex) for a chunk starting at
-        file offset ``position``."""
+        file offset ``position``. One copy of the compressed data (a single join)."""
         data = b"".join(self.pieces)
         comp = compressor.compress(data)
-        chunk = (
-            struct.pack(
-                "<BQQQQII",
-                Opcode.CHUNK,
-                44 + len(comp),
-                self.t_min,
-                self.t_max,
-                len(data),
-                zlib.crc32(data),
-                4,
-            )
-            + b"zstd"
-            + struct.pack("<Q", len(comp))
-            + comp
+        size, n = len(data), len(comp)
+        head = CHUNK_HEAD.pack(
+            Opcode.CHUNK, 44 + n, self.t_min, self.t_max, size, zlib.crc32(data), 4, b"zstd", n
         )
-        index_start, offsets, indexes = position + len(chunk), {}, b""
+        chunk_length = len(head) + n
+        parts: list[bytes | memoryview] = [head, comp]
+        offsets, at = {}, position + chunk_length
         for ch in sorted(self._index):
-            entries = np.concatenate(self._index[ch]).tobytes()
-            offsets[ch] = index_start + len(indexes)
-            head = struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 6 + len(entries), ch, len(entries))
-            indexes += head + entries
+            entries = np.concatenate(self._index[ch]).data
+            offsets[ch] = at
+            parts += (
+                INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 6 + entries.nbytes, ch, entries.nbytes),
+                entries,
+            )
+            at += INDEX_HEAD.size + entries.nbytes
         record = ChunkIndex(
             message_start_time=self.t_min,
             message_end_time=self.t_max,
             chunk_start_offset=position,
-            chunk_length=len(chunk),
+            chunk_length=chunk_length,
             message_index_offsets=offsets,
-            message_index_length=len(indexes),
+            message_index_length=at - position - chunk_length,
             compression="zstd",
-            compressed_size=len(comp),
-            uncompressed_size=len(data),
+            compressed_size=n,
+            uncompressed_size=size,
         )
-        return chunk + indexes, record
+        return b"".join(parts), record
 
 
 def summary_section(
