@@ -40,7 +40,7 @@ ratios project / fastest peer (target >= 1.0) and project / tofile (target >= 0.
 the LAST line both ratios with PASS/FAIL. Exits 0, or 1 where a file does not read back
 with the same messages.
 
-    python benchmarks/mcap_write.py [--seconds 60] [--repeats 3] [--level 1]
+    python benchmarks/mcap_write.py [--seconds 60] [--repeats 5] [--level 1]
 """
 
 from __future__ import annotations
@@ -262,8 +262,9 @@ def write_tofile(path: Path, arrays: list[np.ndarray]) -> None:
         os.fsync(f.fileno())
 
 
-def read_messages(path: Path) -> tuple[list[tuple[str, int, bytes]], int]:
-    """((topic, log_time, data) in file order, the summary's message count) via mcap's reader."""
+def read_messages(path: Path) -> tuple[list[tuple[str, int, bytes]], int, int]:
+    """((topic, log_time, data) in file order, the summary's message count, the compressed
+    bytes of its chunks) via mcap's reader."""
     with path.open("rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
@@ -273,7 +274,8 @@ def read_messages(path: Path) -> tuple[list[tuple[str, int, bytes]], int]:
         msgs = [
             (c.topic, m.log_time, m.data) for _, c, m in reader.iter_messages(log_time_order=False)
         ]
-    return msgs, stats.message_count
+    assert summary is not None
+    return msgs, stats.message_count, sum(c.compressed_size for c in summary.chunk_indexes)
 
 
 def timed(fn: Callable[[Path], None], path: Path) -> float:
@@ -287,7 +289,7 @@ def timed(fn: Callable[[Path], None], path: Path) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=int, default=60)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument(
         "--level", type=int, default=COMMON_LEVEL, help="zstd level of all three (>= 1)"
     )
@@ -311,6 +313,7 @@ def main() -> None:
             ),
         }
         sizes: dict[str, int] = {}
+        zstd: dict[str, int] = {}
         for r in range(args.repeats):  # interleaved, best of N for each
             for name, run in runs.items():
                 path = d / f"run{r}.out"
@@ -318,9 +321,15 @@ def main() -> None:
                 if r == 0:
                     sizes[name] = path.stat().st_size
                     if name != "numpy.tofile":
-                        msgs, count = read_messages(path)
+                        msgs, count, zstd[name] = read_messages(path)
                         if msgs != rec.messages() or count != len(msgs):
                             raise SystemExit(f"{name}: its file does not hold the same messages")
+    ours = zstd["SessionMcapWriter"]
+    for name in ("mcap (Python)", "foxglove-sdk"):  # level 1 vs 2: 0.3 % apart
+        if abs(zstd[name] / ours - 1) > 0.002:
+            raise SystemExit(
+                f"{name}: {zstd[name]} B of zstd data vs ours {ours} B: not level {args.level}?"
+            )
     mb = rec.payload_bytes / 1e6
     n_msgs = sum(map(len, rec.chunks))
     print(
@@ -330,13 +339,16 @@ def main() -> None:
     )
     print("durable (open ... close incl. summary + fsync), same messages, read back identical:")
     for name, t in best.items():
-        print(f"  {name:22s} {mb / t:8.1f} MB/s  file {sizes[name] / 1e6:6.1f} MB")
+        z = f", zstd data {zstd[name] / 1e6:.2f} MB" if name in zstd else ""
+        print(f"  {name:22s} {mb / t:8.1f} MB/s  file {sizes[name] / 1e6:6.1f} MB{z}")
     peers = ("mcap (Python)", "foxglove-sdk")
     fastest = min(peers, key=lambda n: best[n])
     r_peer = best[fastest] / best["SessionMcapWriter"]
     r_raw = best["numpy.tofile"] / best["SessionMcapWriter"]
     print(f"  project / fastest peer ({fastest}): {r_peer:.3f} (target >= {TARGET_PEER})")
     print(f"  project / numpy.tofile: {r_raw:.3f} (target >= {TARGET_TOFILE})")
+    own = best["numpy.tofile"] / best[f"SessionMcapWriter@{ZSTD_LEVEL}"]
+    print(f"  (information: at its default zstd {ZSTD_LEVEL}, project / numpy.tofile {own:.3f})")
     ok = r_peer >= TARGET_PEER and r_raw >= TARGET_TOFILE
     print(
         f"ratio vs fastest peer {r_peer:.3f} (>= {TARGET_PEER}), vs tofile {r_raw:.3f}"

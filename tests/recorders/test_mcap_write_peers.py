@@ -51,7 +51,7 @@ def test_the_three_writers_files_read_back_with_the_same_messages(
     for name, write in (("mcap", bench.write_mcap_py), ("foxglove", bench.write_foxglove)):
         path = tmp_path / f"{name}.mcap"
         write(path, rec, 1)
-        msgs, count = bench.read_messages(path)
+        msgs, count, _ = bench.read_messages(path)
         assert msgs == expected, name
         assert count == len(expected), name
         peer = bench.read_recording(path)
@@ -60,7 +60,7 @@ def test_the_three_writers_files_read_back_with_the_same_messages(
             "session": {"session_id": "bench"}
         }
         assert [(a.name, a.data) for a in peer.attachments] == [("config.json", b"{}")]
-    msgs, count = bench.read_messages(ours)
+    msgs, count, _ = bench.read_messages(ours)
     assert msgs == expected and count == len(expected)
 
 
