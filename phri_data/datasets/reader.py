@@ -125,6 +125,8 @@ class Dataset:
     def require_intact(self) -> None:
         """Raise DatasetError (with a hint to run `phri dataset verify`) when a listed session
         has no row (vectorised)."""
+        if self.table.num_rows == len(self.manifest.sessions):
+            return  # unique rows, each of a listed session (`check_sessions_table`): all there
         listed = pa.array(self.manifest.sessions, pa.string())
         absent = pc.invert(pc.is_in(listed, value_set=self.table.column("session_id")))
         if pc.any(absent).as_py():
@@ -194,15 +196,15 @@ def open_dataset(path: str | os.PathLike[str]) -> Dataset:
     if not (root / MANIFEST_NAME).is_file():
         raise DatasetError(f"{root}: not a phri-data dataset (no {MANIFEST_NAME})")
     manifest = read_manifest(root)
-    ids = pa.array(manifest.sessions, pa.string())
-    plain = pc.match_substring_regex(ids, r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
-    bad = pc.or_(pc.invert(plain), pc.match_substring(ids, ".."))
-    if pc.any(bad).as_py():
-        first = pc.filter(ids, bad)[0].as_py()
-        try:
-            check_session_id(first)
-        except DatasetError as err:
-            raise DatasetError(f"{root / MANIFEST_NAME}: {err}") from err
+    if manifest.legacy:  # the file table's session rows are checked when read
+        ids = pa.array(manifest.sessions, pa.string())
+        plain = pc.match_substring_regex(ids, r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+        bad = pc.or_(pc.invert(plain), pc.match_substring(ids, ".."))
+        if pc.any(bad).as_py():
+            try:
+                check_session_id(pc.filter(ids, bad)[0].as_py())
+            except DatasetError as err:
+                raise DatasetError(f"{root / MANIFEST_NAME}: {err}") from err
     if SESSIONS_TABLE not in manifest.files:
         raise DatasetError(f"{root / MANIFEST_NAME}: does not list {SESSIONS_TABLE}")
     for rel in DATASET_TABLES:

@@ -20,8 +20,9 @@ tables; `format_table` renders them as text.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 import duckdb
@@ -30,7 +31,7 @@ import pyarrow as pa
 from phri_data.datasets.integrity.checks import ROW_TABLES, STEPS_DIR
 from phri_data.datasets.reader import open_intact
 from phri_data.errors import DatasetError
-from phri_data.store.manifest import FILE_TABLE, any_under
+from phri_data.store.manifest import FILE_TABLE, MANIFEST_NAME, FileEntry, count_under
 
 EFFORT_PER_LEARNER_AND_TASK = (
     "SELECT learner, task, count(*) AS sessions, avg(effort_l2_Nm) AS mean_effort_l2_Nm "
@@ -58,7 +59,7 @@ def connect(
             for view, rel in ROW_TABLES.items()
             if rel in ds.manifest.files
         }
-        if any_under(ds.manifest.files, STEPS_DIR + "/"):
+        if count_under(ds.manifest.files, STEPS_DIR + "/"):
             sources["steps"] = f"read_parquet({_literal(str(base / STEPS_DIR / '*.parquet'))})"
         if not ds.manifest.legacy:
             sources["files"] = (
@@ -67,6 +68,8 @@ def connect(
             )
         for view, source in sources.items():
             if wanted is None or view in wanted:
+                if view == "steps":
+                    _check_steps_listing(ds.path, ds.manifest.files)
                 _view(con, view, source)
         con.execute("SET lock_configuration = true")
         yield con
@@ -83,6 +86,19 @@ def run_query(root: str | os.PathLike[str], sql: str) -> pa.Table:
         except duckdb.Error as err:
             raise DatasetError(f"query failed: {_one_line(str(err))}") from err
     return result
+
+
+def _check_steps_listing(root: Path, files: Mapping[str, FileEntry]) -> None:
+    """Raise DatasetError unless ``tables/steps/`` holds as many tables as the manifest lists
+    there (one listing: the `steps` view reads every table the glob finds, so a missing one
+    would silently drop a session)."""
+    on_disk = sum(1 for p in (root / STEPS_DIR).glob("*.parquet") if p.is_file())
+    listed = count_under(files, STEPS_DIR + "/")
+    if on_disk != listed:
+        raise DatasetError(
+            f"{root / STEPS_DIR}: {on_disk} steps tables, {MANIFEST_NAME} lists {listed} "
+            f"(run `phri dataset verify {root}`)"
+        )
 
 
 def _table_names(con: duckdb.DuckDBPyConnection, sql: str) -> set[str]:

@@ -78,11 +78,12 @@ HEAD_KEYS: Final = frozenset(
 LEGACY_KEYS: Final = frozenset(
     {"format_version", "name", "created_by", "generator", PROVENANCE, "sessions", "files"}
 )
+_INDEX_AFTER: Final = 8
+"""Lookups in a `FileTable` answered by a column scan before it builds its path index."""
 _SEMVER: Final = re.compile(r"^(0|[1-9]\d*)\.(0|[1-9]\d*)\.(0|[1-9]\d*)$")
 _SHA256: Final = re.compile(r"^[0-9a-f]{64}$")
 _SESSION_FILE: Final = re.compile(r"^(?:sessions/(.+)\.mcap|tables/steps/(.+)\.parquet)$")
-_OWNER: Final = r"^(?:sessions/(?P<a>.+)\.mcap|tables/steps/(?P<b>.+)\.parquet)$"
-"""`session_of` as a vectorised pattern (group a: MCAP, b: steps table)."""
+_STEPS: Final = "tables/steps/"
 _PLAIN_PATH: Final = r"^[A-Za-z0-9_][A-Za-z0-9_.-]*(/[A-Za-z0-9_][A-Za-z0-9_.-]*)*$"
 """Paths that pass `check_relative_path` for sure (checked vectorised; others one by one)."""
 _SESSION_ID: Final = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
@@ -99,12 +100,13 @@ class FileEntry:
 class FileTable(Mapping[str, FileEntry]):
     """The listed files as a read-only mapping path -> `FileEntry`, backed by Arrow columns.
 
-    Sums and prefix tests are vectorised (`total_bytes`, `any_under`); the path index is built
+    Sums and prefix counts are vectorised (`total_bytes`, `count_under`); the path index is built
     on the first lookup only (what `verify`, `merge` and `split` need, not `info` or `sql`).
     """
 
     def __init__(self, paths: pa.Array, sizes: pa.Array, digests: pa.Array) -> None:
         self.paths, self.sizes, self.digests = paths, sizes, digests
+        self._lookups = 0
 
     @cached_property
     def _entries(self) -> dict[str, FileEntry]:
@@ -119,10 +121,20 @@ class FileTable(Mapping[str, FileEntry]):
         }
 
     def __getitem__(self, rel: str) -> FileEntry:
-        return self._entries[rel]
+        if "_entries" in self.__dict__ or self._lookups >= _INDEX_AFTER:
+            return self._entries[rel]
+        self._lookups += 1  # a few lookups (open_dataset's) scan the column instead
+        i = pc.index(self.paths, rel).as_py()
+        if i < 0:
+            raise KeyError(rel)
+        return FileEntry(self.digests[i].as_py().hex(), self.sizes[i].as_py())
 
     def __contains__(self, rel: object) -> bool:
-        return rel in self._entries
+        try:
+            self[str(rel)]
+        except KeyError:
+            return False
+        return isinstance(rel, str)
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._entries)
@@ -135,9 +147,9 @@ class FileTable(Mapping[str, FileEntry]):
         sizes = self.sizes if not suffix else self.sizes.filter(pc.ends_with(self.paths, suffix))
         return int(pc.sum(sizes).as_py() or 0)
 
-    def any_under(self, prefix: str) -> bool:
-        """True when some path starts with ``prefix``."""
-        return bool(pc.any(pc.starts_with(self.paths, prefix)).as_py())
+    def count_under(self, prefix: str) -> int:
+        """How many paths start with ``prefix``."""
+        return int(pc.sum(pc.starts_with(self.paths, prefix)).as_py() or 0)
 
 
 def total_bytes(files: Mapping[str, FileEntry], suffix: str = "") -> int:
@@ -147,11 +159,11 @@ def total_bytes(files: Mapping[str, FileEntry], suffix: str = "") -> int:
     return sum(e.bytes for rel, e in files.items() if rel.endswith(suffix))
 
 
-def any_under(files: Mapping[str, FileEntry], prefix: str) -> bool:
-    """True when a listed path starts with ``prefix``."""
+def count_under(files: Mapping[str, FileEntry], prefix: str) -> int:
+    """How many listed paths start with ``prefix``."""
     if isinstance(files, FileTable):
-        return files.any_under(prefix)
-    return any(rel.startswith(prefix) for rel in files)
+        return files.count_under(prefix)
+    return sum(rel.startswith(prefix) for rel in files)
 
 
 @dataclass(frozen=True)
@@ -375,11 +387,9 @@ def read_manifest(dataset_dir: str | os.PathLike[str]) -> Manifest:
         known = LEGACY_KEYS
     else:
         ref = _field(obj, "file_table", dict, path)
-        ft, sessions, problems = parse_file_table(
-            read_file_table(root, ref), str(root / FILE_TABLE)
-        )
+        ft, sessions, problems = parse_file_table(read_file_table(root, ref))
         if problems:
-            raise DatasetError(f"{root / FILE_TABLE}: {problems[0]}")
+            raise DatasetError(f"{root / str(ref['path'])}: {problems[0]}")
         files = ft
         for key, count in (("session_count", len(sessions)), ("file_count", len(ft))):
             if _field(obj, key, int, path) != count:
@@ -444,7 +454,7 @@ def parquet_file_table(data: bytes, where: Path) -> pa.Table:
     return table
 
 
-def parse_file_table(table: pa.Table, where: str) -> tuple[FileTable, tuple[str, ...], list[str]]:
+def parse_file_table(table: pa.Table) -> tuple[FileTable, tuple[str, ...], list[str]]:
     """The valid files and sessions of a file table, and one problem per invalid row (row
     number, field, value: the row is left out). Vectorised; paths outside the plain pattern
     are checked one by one with `check_relative_path`."""
@@ -468,11 +478,12 @@ def parse_file_table(table: pa.Table, where: str) -> tuple[FileTable, tuple[str,
     flag(~marker & _mask(pc.is_null(digest)), lambda i: f"row {i}: sha256 is null")
     negative = _mask(pc.is_null(size)) | _mask(pc.less(size, 0))
     flag(~marker & negative, lambda i: f"row {i}: bytes = {size[i].as_py()!r} is not a size")
-    parts = pc.extract_regex(path, _OWNER)
-    a, b = parts.field("a"), parts.field("b")
-    none = pa.scalar(None, pa.string())
-    owner = pc.if_else(pc.is_valid(parts), pc.if_else(pc.not_equal(a, ""), a, b), none)
-    wrong = ~_mask(pc.equal(owner, sid)) & (_mask(pc.is_valid(owner)) | _mask(pc.is_valid(sid)))
+    owned = _mask(pc.equal(path, pc.binary_join_element_wise("sessions/", sid, ".mcap", "")))
+    owned |= _mask(pc.equal(path, pc.binary_join_element_wise(_STEPS, sid, ".parquet", "")))
+    looks = _mask(pc.starts_with(path, "sessions/")) | _mask(pc.starts_with(path, _STEPS))
+    orphan = [int(i) for i in np.flatnonzero(looks & ~marker & _mask(pc.is_null(sid)))]
+    wrong = _mask(pc.is_valid(sid)) & ~owned
+    wrong[[i for i in orphan if session_of(str(path[i].as_py())) is not None]] = True
     flag(
         ~marker & wrong,
         lambda i: (
@@ -489,11 +500,9 @@ def parse_file_table(table: pa.Table, where: str) -> tuple[FileTable, tuple[str,
     good[list(problems)] = False
     for mask, column, what in ((marker, sid, "session id"), (~marker, path, "path")):
         keep = np.flatnonzero(mask & good)
-        values = column.take(pa.array(keep)).to_pylist()
-        for i, n in zip(keep, _repeat_counts(values), strict=True):
-            if n:
-                problems[int(i)] = f"row {i}: duplicate {what} {column[int(i)].as_py()!r}"
-                good[i] = False
+        for i in keep[_later_repeats(column.take(pa.array(keep)))]:
+            problems[int(i)] = f"row {i}: duplicate {what} {column[int(i)].as_py()!r}"
+            good[i] = False
     files = pa.array(np.flatnonzero(~marker & good))
     sessions = sid.take(pa.array(np.flatnonzero(marker & good))).to_pylist()
     ft = FileTable(path.take(files), size.take(files), digest.take(files))
@@ -504,14 +513,20 @@ def _mask(array: pa.Array) -> np.ndarray:
     return np.asarray(pc.fill_null(array, False).to_numpy(zero_copy_only=False), dtype=bool)
 
 
-def _repeat_counts(values: list[Any]) -> list[int]:
-    """For each value, how many times it occurred before (0: first occurrence)."""
-    seen: Counter[Any] = Counter()
-    out = []
-    for v in values:
-        out.append(seen[v])
-        seen[v] += 1
-    return out
+def _later_repeats(values: pa.Array) -> np.ndarray:
+    """Mask of the values that occurred before (vectorised when there are none: strictly
+    increasing, as the writer sorts paths, or as many distinct values as values)."""
+    n = len(values)
+    none = np.zeros(n, bool)
+    if n < 2 or _mask(pc.greater(values[1:], values[: n - 1])).all():
+        return none
+    if pc.count_distinct(values).as_py() == n:
+        return none
+    seen: set[Any] = set()
+    for i, v in enumerate(values.to_pylist()):
+        none[i] = v in seen
+        seen.add(v)
+    return none
 
 
 def _legacy_files(files_obj: dict[str, Any], path: Path) -> dict[str, FileEntry]:

@@ -5,9 +5,9 @@ from one small *recorded* dataset.
 ``build(name, source, dest)`` copies it to ``dest`` and applies one damage. Every case says what
 `phri dataset verify` must name (``expect``), whether `repair` leaves a clean dataset
 (``fixable``) and which commands cannot see the damage because they never read the damaged
-bytes (``unseen_by``): info and sql read dataset.json and the tables' metadata, evaluate reads
-the tables, so a flipped bit inside an MCAP is only found by verify and by the commands that
-copy the file (merge, split check every checksum).
+bytes (``unseen_by``): info and sql read the manifest and the sessions table only (no per-session
+file, not even a stat), evaluate reads the tables, so a flipped bit inside an MCAP is only found
+by verify and by the commands that copy the file (merge, split check every checksum).
 
 Run ``python tests/datasets/bad_corpus.py OUTDIR`` to write the whole corpus to a folder.
 """
@@ -21,6 +21,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyarrow as pa
@@ -29,7 +30,7 @@ import pyarrow.parquet as pq
 from phri_data.recorders.config import RecordConfig
 from phri_data.recorders.record import record_dataset
 from phri_data.schema.records import FORMAT_VERSION
-from phri_data.store.manifest import sha256_file
+from phri_data.store.manifest import FILE_TABLE, FileEntry, Manifest, read_manifest, sha256_file
 
 SESSIONS = ("cup-none-rational-s0-0000", "cup-none-rational-s0-0001")
 S0, S1 = SESSIONS
@@ -68,21 +69,41 @@ def tree_hashes(root: Path) -> dict[str, str]:
 
 
 def rehash(root: Path, *rels: str) -> None:
-    """Update dataset.json's entries of ``rels`` (a self-consistent careless edit)."""
-    path = root / "dataset.json"
-    obj = json.loads(path.read_text())
-    for rel in rels:
-        obj["files"][rel] = {
-            "sha256": sha256_file(root / rel),
-            "bytes": (root / rel).stat().st_size,
-        }
-    path.write_text(json.dumps(obj, indent=2, sort_keys=True))
+    """Update the manifest's entries of ``rels`` (a self-consistent careless edit)."""
+
+    def edit(obj: dict[str, Any]) -> None:
+        for rel in rels:
+            obj["files"][rel] = {
+                "sha256": sha256_file(root / rel),
+                "bytes": (root / rel).stat().st_size,
+            }
+
+    edit_manifest(root, edit)
 
 
-def edit_manifest(root: Path, edit: Callable[[dict[str, object]], None]) -> None:
+def edit_manifest(root: Path, edit: Callable[[dict[str, Any]], None]) -> None:
+    """Apply ``edit`` to the manifest seen as one format-1.x-like object (the head's fields,
+    ``sessions``: the id list, ``files``: {path: {"sha256", "bytes"}}) and write it back as it
+    is, unchecked, in the layout of its (edited) ``format_version``: a 1.x dataset.json with
+    the lists inside, or a 2.x head naming a rewritten file table (with the edited lists)."""
     path = root / "dataset.json"
-    obj = json.loads(path.read_text())
+    m = read_manifest(root)
+    obj: dict[str, Any] = json.loads(path.read_text())
+    for key in ("session_count", "file_count", "file_table"):
+        obj.pop(key, None)
+    files = {p: {"sha256": e.sha256, "bytes": e.bytes} for p, e in m.files.items()}
+    obj.update(sessions=list(m.sessions), files=files)
     edit(obj)
+    if str(obj.get("format_version", "")).startswith("1."):
+        (root / FILE_TABLE).unlink(missing_ok=True)
+    else:
+        sessions, listed = obj.pop("sessions"), obj.pop("files")
+        entries = {p: FileEntry(sha256=e["sha256"], bytes=e["bytes"]) for p, e in listed.items()}
+        table = Manifest(name="", generator={}, sessions=tuple(sessions), files=entries)
+        pq.write_table(table.file_table(), root / FILE_TABLE)
+        ref = {"path": FILE_TABLE, "bytes": (root / FILE_TABLE).stat().st_size}
+        ref["sha256"] = sha256_file(root / FILE_TABLE)
+        obj.update(session_count=len(sessions), file_count=len(listed), file_table=ref)
     path.write_text(json.dumps(obj, indent=2, sort_keys=True))
 
 
@@ -134,7 +155,7 @@ def _unsafe_paths(root: Path) -> None:
 
 
 def _newer_format(root: Path) -> None:
-    edit_manifest(root, lambda obj: obj.update(format_version="2.0.0"))
+    edit_manifest(root, lambda obj: obj.update(format_version="3.0.0"))
 
 
 def _nan_inf(root: Path) -> None:
@@ -155,27 +176,43 @@ def _zero_bytes(root: Path) -> None:
 
 
 NOT_IN_MCAP = frozenset({"evaluate"})
+"""evaluate reads the tables, never the MCAPs."""
+NO_SESSION_FILE = frozenset({"info", "sql"})
+"""info and sql (on ``sessions``) open no per-session file, not even with a stat: a session's
+own files are checked by the commands that use them (evaluate, merge, split) and by verify."""
 CASES: dict[str, Case] = {
     c.name: c
     for c in (
-        Case("truncated_mcap", _truncate, (f"sessions/{S1}.mcap", "truncated"), False, NOT_IN_MCAP),
+        Case(
+            "truncated_mcap",
+            _truncate,
+            (f"sessions/{S1}.mcap", "truncated"),
+            False,
+            NOT_IN_MCAP | NO_SESSION_FILE,
+        ),
         Case(
             "bitflip_chunk",
             _bitflip,
             (f"sessions/{S0}.mcap", "CRC mismatch", "sha256 differs"),
             False,
-            frozenset({"info", "sql", "evaluate"}),
+            NOT_IN_MCAP | NO_SESSION_FILE,
         ),
-        Case("deleted_parquet", _delete_parquet, (f"tables/steps/{S1}.parquet", "missing"), True),
+        Case(
+            "deleted_parquet",
+            _delete_parquet,
+            (f"tables/steps/{S1}.parquet", "missing"),
+            True,
+            NO_SESSION_FILE,
+        ),
         Case(
             "missing_listed_file",
             _missing_listed,
             (f"sessions/{S0}.mcap", "missing"),
             False,
-            NOT_IN_MCAP,
+            NOT_IN_MCAP | NO_SESSION_FILE,
         ),
         Case("unsafe_paths", _unsafe_paths, ("'../outside.parquet'", "'/etc/passwd'"), True),
-        Case("newer_format", _newer_format, ("2.0.0", "newer", FORMAT_VERSION), False),
+        Case("newer_format", _newer_format, ("3.0.0", "newer", FORMAT_VERSION), False),
         Case(
             "nan_inf",
             _nan_inf,
@@ -183,7 +220,13 @@ CASES: dict[str, Case] = {
             True,
         ),
         Case("duplicate_session_ids", _duplicate_ids, ("duplicate session ids", S0), True),
-        Case("zero_byte_file", _zero_bytes, (f"tables/steps/{S0}.parquet", "0 bytes"), True),
+        Case(
+            "zero_byte_file",
+            _zero_bytes,
+            (f"tables/steps/{S0}.parquet", "0 bytes"),
+            True,
+            NO_SESSION_FILE,
+        ),
     )
 }
 

@@ -60,7 +60,7 @@ def test_repair_fixes_what_can_be_fixed(
     bad = build(name, source, tmp_path / name)
     damaged = tree_hashes(bad)
     if name == "newer_format":
-        with pytest.raises(DatasetError, match=rf"2\.0\.0.*newer.*{re.escape(FORMAT_VERSION)}"):
+        with pytest.raises(DatasetError, match=rf"3\.0\.0.*newer.*{re.escape(FORMAT_VERSION)}"):
             repair_dataset(bad)
         assert tree_hashes(bad) == damaged
         return

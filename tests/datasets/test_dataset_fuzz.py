@@ -108,7 +108,10 @@ JSON = st.recursive(
     max_leaves=12,
 )
 FIELD_VALUES = {
-    "format_version": st.sampled_from(["1.0.0", "1.9.3", "2.0.0", "0.1.0", "1.0", "x"]) | JSON,
+    "format_version": st.sampled_from(
+        ["1.0.0", "1.9.3", "2.0.0", "2.4.1", "3.0.0", "0.1.0", "1.0", "x"]
+    )
+    | JSON,
     "files": st.dictionaries(
         st.sampled_from(["tables/sessions.parquet", "../x", "/abs", "a\\b", "./a", ""])
         | st.text(max_size=10),
@@ -121,6 +124,16 @@ FIELD_VALUES = {
     "name": JSON,
     "created_by": JSON,
     "generator": JSON,
+    "file_table": st.fixed_dictionaries(
+        {
+            "path": st.sampled_from(["tables/files.parquet", "../x", "", "dataset.json"]) | JSON,
+            "sha256": st.sampled_from(["0" * 64, "z"]) | JSON,
+            "bytes": JSON,
+        }
+    )
+    | JSON,
+    "session_count": JSON,
+    "file_count": JSON,
 }
 
 

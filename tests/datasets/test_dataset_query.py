@@ -28,8 +28,8 @@ def test_info_summarises_without_opening_mcaps(small: Path, tmp_path: Path) -> N
     info = dataset_info(ds)
     assert (info.sessions, info.tasks, info.learners) == (2, {"cup": 2}, {"none": 2})
     assert info.duration_s == 6.0 and info.format_version == FORMAT_VERSION
-    manifest = json.loads((ds / "dataset.json").read_text())
-    assert info.bytes == sum(e["bytes"] for e in manifest["files"].values())
+    manifest = mf.read_manifest(ds)
+    assert info.bytes == sum(e.bytes for e in manifest.files.values())
     text = "\n".join(info_lines(info))
     assert "sessions        2" in text and "cup   none     rational  2         6.0" in text
 
@@ -85,17 +85,17 @@ def test_merge_then_split_round_trip(small: Path, mapped: Path, tmp_path: Path) 
         {"cup": 2, "table": 1},
         {"none": 2, "map": 1},
     )
-    manifest = json.loads((merged.path / "dataset.json").read_text())
-    assert [g["name"] for g in manifest["generator"]["merge"]] == ["corpus", "map"]
-    for rel, entry in json.loads((small / "dataset.json").read_text())["files"].items():
+    manifest = mf.read_manifest(merged.path)
+    assert [g["name"] for g in manifest.generator["merge"]] == ["corpus", "map"]
+    for rel, entry in mf.read_manifest(small).files.items():
         if rel.startswith(("sessions/", "tables/steps/")):
-            assert manifest["files"][rel] == entry  # copied byte for byte
+            assert manifest.files[rel] == entry  # copied byte for byte
     parts = split_dataset(merged.path, "learner", tmp_path / "by-learner")
     assert [(p.path.name, p.sessions) for p in parts] == [("map", 1), ("none", 2)]
     for part in parts:
         assert verify_dataset(part.path).ok
-    none = json.loads((tmp_path / "by-learner" / "none" / "dataset.json").read_text())
-    assert none["sessions"] == [S0, S1] and none["generator"]["split"]["value"] == "none"
+    none = mf.read_manifest(tmp_path / "by-learner" / "none")
+    assert none.sessions == (S0, S1) and none.generator["split"]["value"] == "none"
     tasks = split_dataset(merged.path, "task", tmp_path / "by-task")
     assert [p.path.name for p in tasks] == ["cup", "table"]
     people = split_dataset(merged.path, "participant", tmp_path / "by-participant")

@@ -2,22 +2,28 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import shutil
 from pathlib import Path
+from typing import Any
 
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 import pytest
-from bad_corpus import S0, S1, rehash, tree_hashes
+from bad_corpus import S0, S1, edit_manifest, rehash, tree_hashes
 from corpus_source import small_source
 from mcap.reader import make_reader
 
 from phri_data.datasets.integrity.repair import repair_dataset
 from phri_data.datasets.integrity.verify import verify_dataset
+from phri_data.datasets.reader import open_intact
 from phri_data.errors import DatasetError
+from phri_data.faults import Faults, Stage
+from phri_data.schema.records import FORMAT_VERSION
+from phri_data.store.manifest import FILE_TABLE, commit_manifest, read_manifest, write_manifest
 from phri_data.store.mcapfile.check import check_mcap
 
 
@@ -32,10 +38,12 @@ def _forget(ds: Path, sid: str) -> None:
         table = pq.read_table(ds / rel)
         keep = pc.not_equal(table["session_id"], pa.scalar(sid))
         pq.write_table(table.filter(keep), ds / rel)
-    obj = json.loads((ds / "dataset.json").read_text())
-    obj["sessions"].remove(sid)
-    del obj["files"][f"sessions/{sid}.mcap"], obj["files"][f"tables/steps/{sid}.parquet"]
-    (ds / "dataset.json").write_text(json.dumps(obj))
+
+    def edit(obj: dict[str, Any]) -> None:
+        obj["sessions"].remove(sid)
+        del obj["files"][f"sessions/{sid}.mcap"], obj["files"][f"tables/steps/{sid}.parquet"]
+
+    edit_manifest(ds, edit)
     rehash(ds, "tables/sessions.parquet", "tables/corrections.parquet", "tables/plans.parquet")
 
 
@@ -66,9 +74,9 @@ def test_a_crashed_recording_is_recovered_but_not_listed(source: Path, tmp_path:
     verified = verify_dataset(ds)
     assert verified.ok, verified.problems
     assert any("recovered by repair" in n.message for n in verified.notes)
-    manifest = json.loads((ds / "dataset.json").read_text())
-    assert manifest["sessions"] == [S0]
-    assert f"sessions/{S1}.mcap" not in manifest["files"]  # no partial file in the manifest
+    manifest = read_manifest(ds)
+    assert manifest.sessions == (S0,)
+    assert f"sessions/{S1}.mcap" not in manifest.files  # no partial file in the manifest
     with mcap.open("rb") as f:  # every flushed second is readable through the index
         reader = make_reader(f)
         times = [m.log_time for _, ch, m in reader.iter_messages() if ch.topic == "/joint_states"]
@@ -86,8 +94,7 @@ def test_a_complete_but_uncommitted_session_is_added_back(source: Path, tmp_path
     report = repair_dataset(ds)
     assert any("added" in what for _, what in report.actions)
     assert verify_dataset(ds).ok
-    manifest = json.loads((ds / "dataset.json").read_text())
-    assert manifest["sessions"] == [S0, S1]
+    assert read_manifest(ds).sessions == (S0, S1)
     for rel in ("tables/corrections.parquet", "tables/plans.parquet", f"sessions/{S1}.mcap"):
         assert (ds / rel).read_bytes() == (source / rel).read_bytes(), rel
     second = repair_dataset(ds)  # idempotent: nothing left to do, no new backup folder
@@ -126,7 +133,7 @@ def test_verify_reports_changed_mcap_and_missing_manifest(source: Path, tmp_path
     assert [str(p) for p in problems][:1] == ["dataset.json: missing"]
     report = repair_dataset(ds)  # rebuilt from the complete MCAPs on disk
     assert verify_dataset(ds).ok, report
-    assert json.loads((ds / "dataset.json").read_text())["sessions"] == [S0, S1]
+    assert read_manifest(ds).sessions == (S0, S1)
     assert check_mcap((ds / "sessions" / f"{S0}.mcap").read_bytes(), "s0").ok
 
 
@@ -140,3 +147,56 @@ def test_an_empty_unlisted_mcap_is_moved_aside(source: Path, tmp_path: Path) -> 
     repair_dataset(ds)
     assert verify_dataset(ds).ok
     assert (ds / ".repair-backup" / "1" / "sessions" / "cup-none-rational-s0-0002.mcap").is_file()
+
+
+def _as_legacy(ds: Path) -> None:
+    """Rewrite ``ds``'s manifest as a format 1.5.0 dataset.json (what 1.x writers wrote)."""
+    edit_manifest(ds, lambda obj: obj.update(format_version="1.5.0"))
+    assert not (ds / FILE_TABLE).exists() and "files" in json.loads(
+        (ds / "dataset.json").read_text()
+    )
+
+
+def test_a_legacy_dataset_opens_and_repair_migrates_it(source: Path, tmp_path: Path) -> None:
+    ds = tmp_path / "ds"
+    shutil.copytree(source, ds)
+    _as_legacy(ds)
+    legacy = (ds / "dataset.json").read_bytes()
+    assert open_intact(ds).manifest.legacy and verify_dataset(ds).ok  # read as it is
+    report = repair_dataset(ds)
+    assert [rel for rel, _ in report.actions] == ["dataset.json"]
+    assert "migrated from format 1.5.0" in report.actions[0][1]
+    assert (ds / ".repair-backup" / "1" / "dataset.json").read_bytes() == legacy  # kept
+    migrated = read_manifest(ds)
+    assert migrated.format_version == FORMAT_VERSION and not migrated.legacy
+    assert migrated == read_manifest(source)  # the same lists, now in the file table
+    assert verify_dataset(ds).ok
+    for rel in ("dataset.json", FILE_TABLE):  # byte for byte what the recorder writes
+        assert (ds / rel).read_bytes() == (source / rel).read_bytes(), rel
+    assert repair_dataset(ds).actions == []  # migrated once
+
+
+def test_a_kill_between_the_file_table_and_the_head_is_repaired(
+    source: Path, tmp_path: Path
+) -> None:
+    ds = tmp_path / "ds"
+    shutil.copytree(source, ds)
+    shutil.copy(ds / "dataset.json", tmp_path / "head.json")
+    commit_manifest(ds, dataclasses.replace(read_manifest(ds), sessions=(S0,)))
+    shutil.copy(tmp_path / "head.json", ds / "dataset.json")  # the kill at stage file-table
+    with pytest.raises(DatasetError, match=r"files\.parquet: .*run `phri dataset repair`"):
+        open_intact(ds)
+    problems = verify_dataset(ds).problems
+    assert any("interrupted write" in p.message for p in problems), problems
+    repair_dataset(ds)
+    assert verify_dataset(ds).ok and read_manifest(ds).sessions == (S0, S1)
+
+
+def test_the_file_table_stage_is_reached_between_the_two_writes(tmp_path: Path) -> None:
+    log = tmp_path / "stages.log"
+    (tmp_path / "ds").mkdir()
+    write_manifest(tmp_path / "ds", name="x", generator={}, sessions=[], faults=Faults(log=log))
+    stages = [line.split()[0] for line in log.read_text().splitlines()]
+    table = stages.index(Stage.FILE_TABLE.value)
+    assert stages[0] == Stage.BEFORE_MANIFEST.value and stages[-1] == Stage.AFTER_MANIFEST.value
+    assert Stage.AFTER_RENAME.value in stages[:table] and Stage.AFTER_RENAME.value in stages[table:]
