@@ -2,39 +2,35 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, TypeVar
+
+if TYPE_CHECKING:
+    from phri_data.registry import Registry
+
+T = TypeVar("T")
+
 
 def describe_plugins(kind: str) -> list[tuple[str, str]]:
-    """(name, one-line summary) of every registered tasks / humans / learners / profiles entry
-    (a plug-in's summary: the first line of its docstring)."""
+    """(name, one-line summary) of every registered tasks / humans / learners / profiles entry.
+
+    A built-in's summary is the one registered with it, so listing imports no implementation;
+    an entry-point plug-in's is the first line of its docstring (which loads that plug-in)."""
     if kind == "tasks":
         from phri_data.tasks import TASKS
 
-        out = []
-        for n in TASKS.names():
-            task = TASKS.get(n)
-            out.append(
-                (
-                    n,
-                    f"{task.kind}: features {', '.join(task.feature_names)}; "
-                    f"θ* = {list(task.theta_star)}",
-                )
-            )
-        return out
+        return _summaries(TASKS)
     if kind == "humans":
         from phri_data.humans import HUMANS
-        from phri_data.humans.presets import HUMAN_SUMMARIES
 
-        return [(n, HUMAN_SUMMARIES.get(n) or _doc_line(HUMANS.get(n))) for n in HUMANS.names()]
+        return _summaries(HUMANS)
     if kind == "profiles":
         from phri_data.learners.profiles import PROFILES
 
-        return [(n, PROFILES.get(n).summary) for n in PROFILES.names()]
-    from phri_data.learners import LEARNER_SUMMARIES, LEARNERS
+        return _summaries(PROFILES)
+    from phri_data.learners import LEARNERS
 
-    return [(n, LEARNER_SUMMARIES.get(n) or _doc_line(LEARNERS.get(n))) for n in LEARNERS.names()]
+    return _summaries(LEARNERS)
 
 
-def _doc_line(entry: object) -> str:
-    """The first line of a plug-in's docstring: the summary of an entry-point plug-in."""
-    doc = getattr(entry, "__doc__", None) or ""
-    return doc.strip().split("\n", 1)[0]
+def _summaries(registry: Registry[T]) -> list[tuple[str, str]]:
+    return [(name, registry.summary(name)) for name in registry.names()]

@@ -139,7 +139,7 @@ def calibrate(
     The caller writes the parameter file and report (`phri_data.calibration.report`)."""
     from phri_data.datasets.reader import open_dataset
     from phri_data.executors import make_executor
-    from phri_data.humans.base import HUMANS
+    from phri_data.humans import HUMANS
 
     check_request(request)
     executor = make_executor(request.executor, request.jobs)

@@ -66,7 +66,7 @@ def calibrate_twins(
     file as it finishes and ``twins.json`` at the end."""
     from phri_data.datasets.reader import open_dataset
     from phri_data.executors import make_executor
-    from phri_data.humans.base import HUMANS
+    from phri_data.humans import HUMANS
 
     check_request(request)
     executor = make_executor(request.executor, request.jobs)

@@ -140,7 +140,7 @@ def calibrate(
 
 def _start_values(path: Path) -> dict[str, float]:
     """Every numeric parameter of the human of a human-parameter file."""
-    from phri_data.humans.base import HUMANS
+    from phri_data.humans import HUMANS
     from phri_data.humans.params_file import read_human_params
 
     doc = read_human_params(path)

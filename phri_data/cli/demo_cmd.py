@@ -11,7 +11,7 @@ import typer
 
 from phri_data.errors import ConfigError
 from phri_data.executors import MAX_JOBS
-from phri_data.recorders.config import MAX_SESSIONS
+from phri_data.recorders.limits import MAX_SESSIONS
 
 HELP = """Record a demo dataset, summarise it, and run the CoRL 2017 scientific check.
 

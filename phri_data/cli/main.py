@@ -30,6 +30,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,
 )
 app.command("record", help=record_cmd.HELP)(record_cmd.record)
 app.command("list", help=list_cmd.HELP)(list_cmd.list_plugins)

@@ -9,7 +9,7 @@ import typer
 
 from phri_data.errors import ConfigError
 from phri_data.executors import MAX_JOBS
-from phri_data.recorders.config import BLOCK_S, MAX_DURATION_S, MAX_EPISODES, MAX_SESSIONS
+from phri_data.recorders.limits import BLOCK_S, MAX_DURATION_S, MAX_EPISODES, MAX_SESSIONS
 
 HELP = """Simulate pHRI sessions (MuJoCo arm, simulated human, online learner) into a dataset.
 

@@ -14,7 +14,7 @@ the contact mask needed by the hand model from the wrench alone.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -23,7 +23,6 @@ from numpy.typing import ArrayLike, NDArray
 from phri_data.errors import HumanModelError
 from phri_data.humans.params import HumanParams
 from phri_data.humans.path import PreferredPath
-from phri_data.registry import Registry
 
 F64 = NDArray[np.float64]
 ParamValue = float | int | str
@@ -63,9 +62,6 @@ class HumanModel(Protocol):
 HumanFactory = Callable[..., HumanModel]
 """``factory(**overrides) -> HumanModel``; overrides are `HumanParams` field names."""
 
-HUMANS: Registry[HumanFactory] = Registry("human", entry_point_group="phri_data.humans")
-"""Registry of simulated humans: ``HUMANS.get("rational")(max_force_N=30.0)``."""
-
 
 def in_contact(wrench: ArrayLike) -> NDArray[np.bool_]:
     """Contact mask (N,) of a wrench block (N, 6): True where any component is non-zero."""
@@ -74,17 +70,6 @@ def in_contact(wrench: ArrayLike) -> NDArray[np.bool_]:
         raise HumanModelError(f"wrench has shape {w.shape}, expected (N, 6)")
     out: NDArray[np.bool_] = np.any(w != 0.0, axis=1)
     return out
-
-
-def human_from_params(params: Mapping[str, ParamValue]) -> HumanModel:
-    """Re-create a model from its `HumanModel.params_dict` (e.g. read from session metadata)."""
-    if "model" not in params:
-        raise HumanModelError("human parameters lack the 'model' field (the registry name)")
-    name = params["model"]
-    if not isinstance(name, str):
-        raise HumanModelError(f"human parameter 'model' must be a string, got {name!r}")
-    overrides = {k: v for k, v in params.items() if k != "model"}
-    return HUMANS.get(name)(**overrides)
 
 
 def check_ee_block(

@@ -93,7 +93,7 @@ def parse_human_params_doc(doc: Any, where: str, *, check_model: bool = True) ->
         raise ConfigError(f"{where}: field 'calibration' must be an object, got {calibration!r}")
     if not check_model:
         return HumanParamsFile(model=model, params=values, calibration=calibration)
-    from phri_data.humans.base import HUMANS
+    from phri_data.humans.registry import HUMANS
 
     try:
         HUMANS.get(model)(**values)

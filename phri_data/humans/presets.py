@@ -114,14 +114,12 @@ def make_factory(name: str, base: HumanParams) -> Callable[..., RationalHuman]:
     return factory
 
 
-HUMAN_SUMMARIES: Final = {
-    "rational": "spring-damper corrections toward its θ*-optimal path, Boltzmann-rational, tiring",
-    "oracle": "rational without noise or fatigue, always the best push, minimal delay",
-    "stochastic": "rational with low rationality (β = 1) and 3x force noise",
-    "myopic": "corrects only toward the next 0.1 s of its path",
-    "mistake": "a quarter of its corrections push away from its path",
-    "lazy": "reacts late to large deviations only, weak and short pushes",
-    "novice": "slow (0.35 s delay), noisy and late",
-    "corl2017": "rational fitted to the CoRL 2017 participants (phri calibrate, condition A)",
-}
-"""One line per preset, for `phri list humans`."""
+RATIONAL_HUMAN: Final = make_factory("rational", RATIONAL)
+ORACLE_HUMAN: Final = make_factory("oracle", ORACLE)
+STOCHASTIC_HUMAN: Final = make_factory("stochastic", STOCHASTIC)
+MYOPIC_HUMAN: Final = make_factory("myopic", MYOPIC)
+MISTAKE_HUMAN: Final = make_factory("mistake", MISTAKE)
+LAZY_HUMAN: Final = make_factory("lazy", LAZY)
+NOVICE_HUMAN: Final = make_factory("novice", NOVICE)
+CORL2017_HUMAN: Final = make_factory("corl2017", CORL2017)
+"""The factories of the `PRESETS`, which `phri_data.humans` registers by reference."""

@@ -49,9 +49,13 @@ __all__ = [
 ]
 
 PROFILES: Registry[LearnerProfile] = Registry("learner profile")
-PROFILES.register("dense", DenseProfile())
-PROFILES.register("corl2017", Corl2017Profile())
-PROFILES.register("hri2018", Hri2018Profile())
+for _name, _profile in (
+    ("dense", DenseProfile()),
+    ("corl2017", Corl2017Profile()),
+    ("hri2018", Hri2018Profile()),
+):
+    PROFILES.register(_name, _profile, summary=_profile.summary)
+del _name, _profile
 
 DEFAULT_PROFILE: Final = "dense"
 """The profile of simulated sessions of tasks no study defines, and of sessions from an unknown
