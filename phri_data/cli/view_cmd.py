@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -11,6 +12,7 @@ from phri_data.errors import ViewerError
 
 if TYPE_CHECKING:
     from phri_data.viz.campaign import CampaignResult
+    from phri_data.viz.recording import NativeViewer
 
 HELP = """Open one session (simulated or imported), or every episode of a campaign, in the Rerun viewer.
 
@@ -20,9 +22,11 @@ PATH is a session .mcap file or a dataset folder (then --session picks the sessi
 
 --campaign ID (with a dataset folder, instead of --session) shows every episode of a campaign recorded with `phri record --episodes K` in one recording, in episode order on the same session-time axis: episode e starts at the summed durations (sessions.parquet duration_s, each rounded to whole ns) of the episodes before it, so the arm, the plots and θ̂ run on from the first episode to the last. Each episode's start is an "episode e: SESSION" row in the events panel and a marker on the time line; the metadata panel has a table of the episodes (start, duration, corrections, effort, regret, return) and the facts they share. --evaluation adds each episode's replayed θ̂, shifted alike.
 
-By default the native viewer is spawned; --save writes an .rrd instead (open it later with `rerun FILE.rrd`); --serve hosts the web viewer on 127.0.0.1 and prints its URL.
+By default the session is streamed to the native viewer; --save writes an .rrd instead (open it later with `rerun FILE.rrd`); --serve hosts the web viewer on 127.0.0.1 and prints its URL.
 
-Without --save the recording goes to a private temporary folder (mode 0700, one per run) that is removed when the command exits; the native viewer reads it from its standard input, so it keeps the data.
+Without --save or --serve nothing is written to disk: the recording is sent to the native viewer over gRPC on 127.0.0.1:--grpc-port (default 9876) as it is built, so the viewer opens at once and fills in; a viewer already listening on that port gets the session (as a new recording), otherwise one is started there, detached, and keeps the data after the command exits. Without a display (Linux: DISPLAY and WAYLAND_DISPLAY unset) this is refused before any work, with a hint to use --save or --serve.
+
+With --serve the recording goes to a private temporary folder (mode 0700, one per run) that is removed when the command exits.
 
 --serve prints the URL only once both ports accept connections and belong to the server it started. A busy port is one line naming the port and exit status 2 (port 0 picks a free port). Ctrl-C stops the server (exit status 0), SIGTERM and SIGHUP too (exit status 143 and 129); each is forwarded to the server's whole process group, and no rerun process outlives the command.
 
@@ -63,7 +67,8 @@ def view(
         9876,
         min=0,
         max=65535,
-        help="gRPC port the web viewer reads from (--serve); 0 picks a free port.",
+        help="gRPC port the web viewer reads from (--serve), or of the native viewer (a "
+        "viewer already listening there gets the session); 0 picks a free port.",
     ),
 ) -> None:
     from phri_data.viz import serve as server
@@ -75,35 +80,44 @@ def view(
                 raise ViewerError(
                     f"--session {session!r} and --campaign {campaign!r}: pass one of them, not both"
                 )
-            # ports first: a busy one fails before the recording is built
+            # ports (or the display) first: a busy one fails before the recording is built
             endpoint = server.resolve_endpoint(bind, web_port, grpc_port) if serve else None
-            with viewer.private_folder() as scratch:  # removed on every way out
+            native = None if serve or save is not None else viewer.native_viewer(grpc_port)
+            with contextlib.ExitStack() as scope:
+                # only --serve needs a file it does not keep: in a private folder, removed on
+                # every way out
+                scratch = scope.enter_context(viewer.private_folder()) if serve else None
                 if campaign is not None:
-                    shown = viewer.view_campaign(path, campaign, evaluation, save, scratch)
+                    shown = viewer.view_campaign(path, campaign, evaluation, save, scratch, native)
                     _describe_campaign(shown)
                     rrd, what = shown.rrd_path, f"campaign {shown.campaign_id}"
                 else:
-                    rrd, what = _view_session(path, session, evaluation, save, scratch)
+                    rrd, what = _view_session(path, session, evaluation, save, scratch, native)
                 if save is not None:
                     typer.echo(f"wrote {rrd} (open it with `rerun {rrd}`)")
-                if endpoint is not None:
+                if endpoint is not None and rrd is not None:
                     command = server.serve_command(viewer.rerun_cli(), rrd, endpoint)
                     server.serve(command, endpoint, guard, _announce)
-                elif save is None:
-                    viewer.spawn_viewer(rrd)
-                    typer.echo(f"opened {what} in the Rerun viewer")
+                elif native is not None:
+                    typer.echo(f"opened {what} in the Rerun viewer (127.0.0.1:{native.port})")
         except server.Stopped as stop:
             typer.echo(f"phri: stopped by {stop}", err=True)
             raise typer.Exit(stop.exit_status) from None
 
 
 def _view_session(
-    path: Path, session: str | None, evaluation: Path | None, save: Path | None, scratch: Path
-) -> tuple[Path, str]:
-    """Build one session's recording and say what it holds: (its .rrd, "session ID")."""
+    path: Path,
+    session: str | None,
+    evaluation: Path | None,
+    save: Path | None,
+    scratch: Path | None,
+    native: NativeViewer | None,
+) -> tuple[Path | None, str]:
+    """Build one session's recording and say what it holds: (its .rrd or None when streamed,
+    "session ID")."""
     from phri_data.viz import view as viewer
 
-    result, source = viewer.view(path, session, evaluation, save, scratch)
+    result, source = viewer.view(path, session, evaluation, save, scratch, native)
     if result.recovery is not None:
         typer.echo(f"{source.mcap_path}: damaged MCAP, {result.recovery}")
     learners = ", ".join(result.learners) or "none"

@@ -42,6 +42,7 @@ from phri_data.viz import layers
 from phri_data.viz.blueprint import default_blueprint
 from phri_data.viz.recording import (
     LoadedSession,
+    Target,
     open_recording,
     send_session,
     send_session_layers,
@@ -96,7 +97,8 @@ class CampaignResult:
     """What `build_campaign_rrd` wrote: the campaign, its sessions in episode order, the θ̂
     series labels, and (MCAP, `describe_recovery` line) per damaged episode."""
 
-    rrd_path: Path
+    rrd_path: Path | None
+    """The .rrd written; None when the recording was streamed to a viewer."""
     campaign_id: str
     session_ids: tuple[str, ...]
     duration_ns: int
@@ -172,11 +174,12 @@ def episode_duration_ns(value: object, table: Path, session_id: str) -> int:
 
 
 def build_campaign_rrd(
-    campaign: Campaign, rrd_path: Path, evaluation_dir: Path | None = None
+    campaign: Campaign, target: Target, evaluation_dir: Path | None = None
 ) -> CampaignResult:
-    """Write the recording of every episode of ``campaign`` to ``rrd_path`` (module
-    docstring); errors as `phri_data.viz.recording.build_rrd`, for any one episode."""
-    rec = open_recording(campaign.campaign_id, rrd_path)
+    """Send the recording of every episode of ``campaign`` to ``target`` (an .rrd path or a
+    `NativeViewer`; module docstring); errors as `phri_data.viz.recording.build_rrd`, for any
+    one episode."""
+    rec = open_recording(campaign.campaign_id, target)
     loaded: list[LoadedSession] = []
     with tempfile.TemporaryDirectory(prefix="phri-view-") as tmp:
         try:
@@ -204,6 +207,7 @@ def build_campaign_rrd(
         if one.recovery is not None
     )
     sessions = tuple(e.session_id for e in campaign.episodes)
+    rrd_path = target if isinstance(target, Path) else None
     return CampaignResult(
         rrd_path, campaign.campaign_id, sessions, campaign.duration_ns, labels, recoveries
     )

@@ -30,15 +30,16 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Final, Literal
+from typing import TYPE_CHECKING, Any, Final, Literal
 
 import numpy as np
 import rerun as rr
-from scipy.spatial.transform import Rotation
 
-from phri_data.tasks.base import Scene
 from phri_data.viz.streams import F64, I64, SessionStreams, TimedPaths
 from phri_data.viz.timeline import time_column
+
+if TYPE_CHECKING:
+    from phri_data.tasks.base import Scene
 
 WORLD_FRAME: Final = "world"
 WORLD_ROOT: Final = "/world"
@@ -194,8 +195,47 @@ def ellipsoids_2sigma(cov: F64) -> tuple[F64, F64]:
     eigval, eigvec = np.linalg.eigh(np.nan_to_num(sym))
     det = np.linalg.det(eigvec)
     eigvec[:, :, 2] *= np.where(det < 0, -1.0, 1.0)[:, None]
-    return 2.0 * np.sqrt(np.clip(eigval, 0.0, None)), np.asarray(
-        Rotation.from_matrix(eigvec).as_quat(), dtype=np.float64
+    return 2.0 * np.sqrt(np.clip(eigval, 0.0, None)), matrix_to_quat(eigvec)
+
+
+def matrix_to_quat(rot: F64) -> F64:
+    """Unit quaternions (M, 4) xyzw of rotation matrices (M, 3, 3), by the largest of the
+    trace and the diagonal (Shepperd's method, as scipy's ``Rotation.from_matrix``)."""
+    m = np.asarray(rot, dtype=np.float64)
+    diag = np.stack([m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]], axis=1)
+    trace = diag.sum(axis=1)
+    pick = np.concatenate([diag, trace[:, None]], axis=1).argmax(axis=1)
+    q = np.empty((len(m), 4))
+    w = pick == 3
+    q[w] = np.stack(
+        [
+            m[w, 2, 1] - m[w, 1, 2],
+            m[w, 0, 2] - m[w, 2, 0],
+            m[w, 1, 0] - m[w, 0, 1],
+            1.0 + trace[w],
+        ],
+        axis=1,
+    )
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        rows = pick == i
+        q[rows, i] = 1.0 - trace[rows] + 2.0 * m[rows, i, i]
+        q[rows, j] = m[rows, j, i] + m[rows, i, j]
+        q[rows, k] = m[rows, k, i] + m[rows, i, k]
+        q[rows, 3] = m[rows, k, j] - m[rows, j, k]
+    out: F64 = q / np.linalg.norm(q, axis=1, keepdims=True)
+    return out
+
+
+def quat_to_matrix(quat: Sequence[float]) -> F64:
+    """The rotation matrix (3, 3) of a quaternion xyzw (normalised first)."""
+    x, y, z, w = np.asarray(quat, dtype=np.float64) / np.linalg.norm(quat)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
     )
 
 
@@ -284,7 +324,7 @@ def send_scene(rec: rr.RecordingStream, scene: Scene) -> None:
         ("start", scene.start_ee_pos_world_m, scene.start_ee_quat_world_xyzw),
         ("goal", scene.goal_ee_pos_world_m, scene.goal_ee_quat_world_xyzw),
     ):
-        axes = Rotation.from_quat(quat).as_matrix().T * 0.1
+        axes = quat_to_matrix(quat).T * 0.1
         _static(
             rec,
             f"{root}/{name}",

@@ -14,6 +14,12 @@
 
 Steps 1-3 of one session are `send_session` + `send_session_layers`, which a campaign view
 (`phri_data.viz.campaign`) calls once per episode, shifted in time.
+
+Where the recording goes (`open_recording`): an .rrd file (``--save``, and the file
+``--serve`` hands to the web viewer), or straight to a native viewer (`NativeViewer`): the
+stream connects over gRPC to the viewer listening on its port, which rerun-sdk spawns first
+(detached) unless one already listens there; every chunk is sent as soon as it is built, no
+file is written.
 """
 
 from __future__ import annotations
@@ -22,7 +28,7 @@ import json
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Final
+from typing import TYPE_CHECKING, Final
 
 import numpy as np
 import rerun as rr
@@ -30,12 +36,14 @@ import rerun as rr
 from phri_data.errors import PhriDataError, ViewerError
 from phri_data.store.mcapfile.recovery import RecoveryReport, recover_mcap
 from phri_data.store.mcapfile.scan import has_footer, scan_mcap
-from phri_data.tasks.base import Scene
 from phri_data.viz import layers
 from phri_data.viz.blueprint import default_blueprint
 from phri_data.viz.evaluation import evaluation_thetas
 from phri_data.viz.streams import VIEW_TOPICS, SessionStreams, decode_streams
 from phri_data.viz.timeline import send_mcap
+
+if TYPE_CHECKING:
+    from phri_data.tasks.base import Scene
 
 APPLICATION_ID: Final = "phri-data"
 
@@ -56,23 +64,38 @@ def describe_recovery(report: RecoveryReport, seconds: float) -> str:
 
 
 @dataclass(frozen=True)
+class NativeViewer:
+    """Stream to the native Rerun viewer on 127.0.0.1:``port`` (gRPC), spawned with
+    ``executable`` (the ``rerun`` of rerun-sdk) unless a viewer already listens there."""
+
+    executable: str
+    port: int = 9876
+
+
+Target = Path | NativeViewer
+"""Where `open_recording` sends a recording: an .rrd path or a `NativeViewer`."""
+
+
+@dataclass(frozen=True)
 class RrdResult:
     """What `build_rrd` wrote: the session, the learners whose θ̂ it shows, any recovery."""
 
-    rrd_path: Path
+    rrd_path: Path | None
+    """The .rrd written; None when the recording was streamed to a `NativeViewer`."""
     session_id: str
     learners: tuple[str, ...]
     recovery: str | None
     """`describe_recovery` of a damaged input, None for an intact one."""
 
 
-def build_rrd(mcap_path: Path, rrd_path: Path, evaluation_dir: Path | None = None) -> RrdResult:
-    """Write the recording of ``mcap_path`` to ``rrd_path`` (see module docstring).
+def build_rrd(mcap_path: Path, target: Target, evaluation_dir: Path | None = None) -> RrdResult:
+    """Send the recording of ``mcap_path`` to ``target`` (an .rrd path or a `NativeViewer`;
+    see module docstring).
 
     Raises ViewerError (or another PhriDataError) for a file that is not an MCAP, holds no
     readable message, or an evaluation without this session.
     """
-    rec = open_recording(mcap_path.stem, rrd_path)
+    rec = open_recording(mcap_path.stem, target)
     with tempfile.TemporaryDirectory(prefix="phri-view-") as tmp:
         try:
             loaded = send_session(rec, mcap_path, Path(tmp), evaluation_dir)
@@ -81,16 +104,33 @@ def build_rrd(mcap_path: Path, rrd_path: Path, evaluation_dir: Path | None = Non
             rec.flush(timeout_sec=120.0)
             rec.disconnect()
     labels = tuple(s.label for s in loaded.series)
+    rrd_path = target if isinstance(target, Path) else None
     return RrdResult(rrd_path, loaded.session_id, labels, loaded.recovery)
 
 
-def open_recording(recording_id: str, rrd_path: Path) -> rr.RecordingStream:
-    """A recording stream of `APPLICATION_ID` saving to ``rrd_path``."""
+def open_recording(recording_id: str, target: Target) -> rr.RecordingStream:
+    """A recording stream of `APPLICATION_ID` saving to ``target``, an .rrd path, or streaming
+    to a `NativeViewer` (spawned now, detached, unless one listens on its port; this waits
+    until the viewer accepts connections)."""
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
+    if isinstance(target, NativeViewer):
+        try:
+            rr.spawn(
+                port=target.port,
+                connect=True,
+                executable_path=target.executable,
+                detach_process=True,
+                recording=rec,
+            )
+        except Exception as err:  # rerun raises plain exceptions when the viewer fails
+            raise ViewerError(
+                f"cannot start the Rerun viewer ({target.executable}): {err}"
+            ) from err
+        return rec
     try:
-        rec.save(rrd_path)
+        rec.save(target)
     except Exception as err:  # rerun raises plain exceptions for unwritable paths
-        raise ViewerError(f"{rrd_path}: cannot write the recording: {err}") from err
+        raise ViewerError(f"{target}: cannot write the recording: {err}") from err
     return rec
 
 

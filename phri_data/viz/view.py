@@ -1,20 +1,23 @@
-"""`phri view`: find the session, build its .rrd, then save, spawn a viewer or serve the web
-viewer.
+"""`phri view`: find the session, build its recording, then save it, stream it to the native
+viewer or serve the web viewer.
 
 * ``PATH`` is a session MCAP, or a dataset folder plus ``--session ID`` (optional when the
   dataset holds exactly one session).
 * ``DATASET --campaign ID`` views every episode of a campaign on one time axis
   (`view_campaign`, `phri_data.viz.campaign`).
-* Without ``--save`` the recording is written to a private temporary folder
-  (`private_folder`: ``tempfile.mkdtemp``, mode 0700, one per run) that is removed when the
-  command exits.
-* Without ``--save``/``--serve`` the native viewer is spawned (detached) and reads the
-  recording from its standard input, an open descriptor of the file: the viewer keeps the data
-  after the folder is removed. On Linux without ``DISPLAY``/``WAYLAND_DISPLAY`` that is
-  refused with a hint to use ``--save``.
-* ``--serve`` hosts the web viewer and its gRPC server with the ``rerun`` CLI bound to
-  127.0.0.1 only (``--bind`` says otherwise) and prints the URL once both listen; see
-  `phri_data.viz.serve` for ports, signals and clean-up.
+* Without ``--save``/``--serve`` the recording is streamed, chunk by chunk as it is built, to
+  the native viewer (`phri_data.viz.recording.NativeViewer`): rerun-sdk spawns it (detached)
+  on 127.0.0.1:``--grpc-port`` unless a viewer already listens there, so it opens at once and
+  nothing is written to disk. On Linux without ``DISPLAY``/``WAYLAND_DISPLAY`` that is refused,
+  before any work, with a hint to use ``--save``.
+* ``--serve`` writes the recording to a private temporary folder (`private_folder`:
+  ``tempfile.mkdtemp``, mode 0700, one per run, removed when the command exits) and hosts the
+  web viewer and its gRPC server with the ``rerun`` CLI bound to 127.0.0.1 only (``--bind``
+  says otherwise); it prints the URL once both listen; see `phri_data.viz.serve` for ports,
+  signals and clean-up.
+
+Heavy modules (rerun-sdk, pyarrow, the dataset reader, the tasks for the scene) are imported
+where they are used, so the command pays only for what it shows.
 """
 
 from __future__ import annotations
@@ -23,26 +26,19 @@ import contextlib
 import dataclasses
 import os
 import shutil
-import subprocess
+import socket
 import sys
 import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Final
+from typing import TYPE_CHECKING, Final
 
-from phri_data.datasets.integrity.checks import mcap_rel
-from phri_data.datasets.reader import open_dataset
 from phri_data.errors import ViewerError
-from phri_data.store.atomic import atomic_path
-from phri_data.viz.campaign import (
-    CampaignResult,
-    build_campaign_rrd,
-    campaign_ids,
-    resolve_campaign,
-    shown_ids,
-)
-from phri_data.viz.recording import RrdResult, build_rrd
+
+if TYPE_CHECKING:
+    from phri_data.viz.campaign import CampaignResult
+    from phri_data.viz.recording import NativeViewer, RrdResult, Target
 
 LOCALHOST: Final = "127.0.0.1"
 DEFAULT_WEB_PORT: Final = 9090
@@ -60,6 +56,10 @@ class SessionSource:
 def resolve_source(path: Path, session_id: str | None) -> SessionSource:
     """The session MCAP named by ``path`` (file, or dataset folder + ``session_id``)."""
     if path.is_dir():
+        from phri_data.datasets.integrity.checks import mcap_rel
+        from phri_data.datasets.reader import open_dataset
+        from phri_data.viz.campaign import campaign_ids, shown_ids
+
         ds = open_dataset(path)
         ids = [entry.session_id for entry in ds]
         if session_id is None:
@@ -109,23 +109,21 @@ def rerun_cli() -> str:
     return found
 
 
-def spawn_viewer(rrd: Path) -> None:
-    """Open ``rrd`` in the native Rerun viewer (detached), which reads it from its standard
-    input: the file may be deleted as soon as this returns."""
+def native_viewer(grpc_port: int = DEFAULT_GRPC_PORT) -> NativeViewer:
+    """Where a recording streams to without ``--save``/``--serve``: the native viewer on
+    127.0.0.1:``grpc_port`` (0: a new viewer on a free port). `ViewerError` without a display
+    (checked first, so a headless machine is told before any work is done)."""
+    from phri_data.viz.recording import NativeViewer
+
     if not has_display():
         raise ViewerError(
             "no display found (DISPLAY and WAYLAND_DISPLAY are unset), so the Rerun viewer "
             "cannot open here; use --save out.rrd and open it with `rerun out.rrd` on a machine "
             "with a display, or --serve for the web viewer"
         )
-    with rrd.open("rb") as data:  # the child holds its own descriptor of the file
-        subprocess.Popen(
-            [rerun_cli(), "-"],
-            start_new_session=True,
-            stdin=data,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )
+    if not 0 <= grpc_port <= 65535:
+        raise ViewerError(f"--grpc-port {grpc_port}: a port is 0 (any free port) to 65535")
+    return NativeViewer(rerun_cli(), grpc_port or _free_port())
 
 
 def view(
@@ -134,11 +132,19 @@ def view(
     evaluation: Path | None,
     save: Path | None,
     scratch: Path | None = None,
+    stream_to: NativeViewer | None = None,
 ) -> tuple[RrdResult, SessionSource]:
-    """Build the recording of the session at ``path``; to ``save``, else to
-    ``scratch/recording.rrd`` (a `private_folder`; one of the two is required)."""
+    """Build the recording of the session at ``path``: to ``save``, else streamed to
+    ``stream_to``, else to ``scratch/recording.rrd`` (a `private_folder`; one of the three
+    is required)."""
+    from phri_data.viz.recording import build_rrd
+
     source = resolve_source(path, session_id)
-    target = _target(evaluation, save, scratch)
+    target = _target(evaluation, save, scratch, stream_to)
+    if not isinstance(target, Path):
+        return build_rrd(source.mcap_path, target, evaluation), source
+    from phri_data.store.atomic import atomic_path
+
     with atomic_path(target, make_parents=True) as tmp:
         result = build_rrd(source.mcap_path, tmp, evaluation)
     return dataclasses.replace(result, rrd_path=target), source
@@ -150,25 +156,47 @@ def view_campaign(
     evaluation: Path | None,
     save: Path | None,
     scratch: Path | None = None,
+    stream_to: NativeViewer | None = None,
 ) -> CampaignResult:
     """Build the recording of every episode of campaign ``campaign_id`` of the dataset
-    ``path`` on one time axis (`phri_data.viz.campaign`); to ``save`` or ``scratch`` as
-    `view`."""
+    ``path`` on one time axis (`phri_data.viz.campaign`); to ``save``, ``stream_to`` or
+    ``scratch`` as `view`."""
+    from phri_data.viz.campaign import build_campaign_rrd, resolve_campaign
+
     campaign = resolve_campaign(path, campaign_id)
-    target = _target(evaluation, save, scratch)
+    target = _target(evaluation, save, scratch, stream_to)
+    if not isinstance(target, Path):
+        return build_campaign_rrd(campaign, target, evaluation)
+    from phri_data.store.atomic import atomic_path
+
     with atomic_path(target, make_parents=True) as tmp:
         result = build_campaign_rrd(campaign, tmp, evaluation)
     return dataclasses.replace(result, rrd_path=target)
 
 
-def _target(evaluation: Path | None, save: Path | None, scratch: Path | None) -> Path:
-    """Check ``evaluation`` and ``save``; the .rrd to write (``save``, else in ``scratch``)."""
+def _target(
+    evaluation: Path | None,
+    save: Path | None,
+    scratch: Path | None,
+    stream_to: NativeViewer | None,
+) -> Target:
+    """Check ``evaluation`` and ``save``; where the recording goes (``save``, else
+    ``stream_to``, else an .rrd in ``scratch``)."""
     if evaluation is not None and not evaluation.is_dir():
         raise ViewerError(f"{evaluation}: --evaluation must be a `phri evaluate` output folder")
     if save is not None and save.suffix != ".rrd":
         raise ViewerError(f"{save}: --save must name an .rrd file")
     if save is not None:
         return save
+    if stream_to is not None:
+        return stream_to
     if scratch is not None:
         return scratch / "recording.rrd"  # a private folder per run: any fixed name will do
-    raise ValueError("view() needs save or scratch")
+    raise ValueError("view() needs save, stream_to or scratch")
+
+
+def _free_port() -> int:
+    """A TCP port free on 127.0.0.1 right now."""
+    with socket.socket() as sock:
+        sock.bind((LOCALHOST, 0))
+        return int(sock.getsockname()[1])

@@ -271,6 +271,70 @@ def test_no_display_suggests_save(
     assert "no display" in res.err and "--save" in res.err
 
 
+def test_native_view_streams_to_the_viewer_and_writes_nothing(
+    dataset: Path, tmp_path: Path
+) -> None:
+    """Without --save/--serve the recording goes to the viewer listening on --grpc-port over
+    gRPC (here a real ``rerun --save`` receiver stands in for the native viewer, so no display
+    is needed): it gets every layer --save writes, and no file or folder is left behind."""
+    port, _ = _free_ports()
+    received, tmpdir = tmp_path / "received.rrd", tmp_path / "tmp"
+    tmpdir.mkdir()
+    env = {**os.environ, "RERUN_ANALYTICS": "0", "DISPLAY": ":phri-test", "TMPDIR": str(tmpdir)}
+    exe = Path(sys.executable).with_name("rerun")
+    receiver = subprocess.Popen(
+        [str(exe), "--port", str(port), "--save", str(received)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=env,
+        start_new_session=True,
+    )
+    try:
+        _wait_accepting(port)
+        mcap = _mcap(dataset)
+        command = [sys.executable, "-m", "phri_data.cli.main", "view", str(mcap)]
+        res = subprocess.run(
+            [*command, "--grpc-port", str(port)],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=300,
+            check=False,
+        )
+        assert res.returncode == 0, res.stderr
+        assert f"opened session {SESSION} in the Rerun viewer (127.0.0.1:{port})" in res.stdout
+        assert list(tmpdir.iterdir()) == []  # no temporary .rrd, no private folder
+        saved = tmp_path / "saved.rrd"
+        assert main(["view", str(mcap), "--save", str(saved)]) == 0
+        expected = {(e, c) for e, c in rrd_columns(saved) if not e.startswith(("/view", "/con"))}
+        deadline = time.monotonic() + 60
+        while not expected <= _columns_so_far(received):  # the receiver writes as it gets
+            assert time.monotonic() < deadline, sorted(expected - _columns_so_far(received))
+            time.sleep(0.5)
+    finally:
+        os.killpg(receiver.pid, 2)
+        receiver.wait(timeout=30)
+
+
+def _wait_accepting(port: int) -> None:
+    deadline = time.monotonic() + 60
+    while True:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=1).close()
+            return
+        except OSError:
+            assert time.monotonic() < deadline, f"nothing listens on {port}"
+            time.sleep(0.2)
+
+
+def _columns_so_far(rrd: Path) -> set[tuple[str, str]]:
+    """`rrd_columns` of a file a receiver is still writing (empty while it cannot be read)."""
+    try:
+        return rrd_columns(rrd) if rrd.is_file() else set()
+    except AssertionError:
+        return set()
+
+
 def _free_ports() -> tuple[int, int]:
     """Two distinct free ports (both held while asking, so they cannot be the same)."""
     with socket.socket() as a, socket.socket() as b:
