@@ -10,7 +10,9 @@ replans, and score it, including the two full plans final regret needs), in this
 simulated duration (target <= 1/20, PASS/FAIL; exit status 0 either way), its ratio to the
 recording time, the number of replans and θ̂ updates and, for reference, the whole
 `evaluate()` call (statistics, plots, report, in-process). Replay time is almost all replanning
-(`TrajectoryOptimizer`), so it scales with the number of corrections in the session.
+(the study planner's `TrajectoryOptimizer` runs), so it scales with the number of corrections
+in the session; the keep-out task (laptop) is the slowest per replan. The last line is the
+slowest task's replay time over the simulated duration, with the target and PASS/FAIL.
 
     python benchmarks/evaluate_speed.py [--tasks cup,table,laptop] [--repeats 3]
 """
@@ -80,6 +82,7 @@ def main() -> int:
         f"{'session':30s} {'record s':>9s} {'replay s':>9s} {'replans':>8s} {'updates':>8s} "
         f"{'evaluate s':>10s} {'replay/15s':>10s} {'replay/record':>13s}"
     )
+    worst: tuple[float, str] | None = None
     with tempfile.TemporaryDirectory() as tmp:
         for task in args.tasks.split(","):
             r = bench_task(task, Path(tmp), args.repeats, args.seed)
@@ -90,10 +93,18 @@ def main() -> int:
                 f"{r['interacting']:8d} {r['updates']:8d} {r['evaluate_s']:10.3f} {ratio:10.4f} "
                 f"{float(r['replay_s']) / float(r['record_s']):13.4f}  {verdict}"
             )
+            if worst is None or ratio > worst[0]:
+                worst = (ratio, task)
     print(
-        f"target: replay <= 1/20 of the {DURATION_S:.0f} s simulated duration "
-        f"({TARGET_RATIO * DURATION_S:.2f} s); replans = interaction samples (map deforms, "
-        "updates and replans on each), updates = those that changed θ̂"
+        "replans = interaction samples (map deforms, updates and replans on each), "
+        "updates = those that changed θ̂"
+    )
+    assert worst is not None, "no task was timed"
+    ratio, task = worst
+    verdict = "PASS" if ratio <= TARGET_RATIO else "FAIL"
+    print(
+        f"slowest replay: {task}, {ratio:.4f} of the {DURATION_S:.0f} s simulated duration "
+        f"(target <= {TARGET_RATIO:.2f}, {TARGET_RATIO * DURATION_S:.2f} s): {verdict}"
     )
     return 0
 
