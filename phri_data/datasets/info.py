@@ -51,7 +51,7 @@ class DatasetInfo:
 def dataset_info(root: str | os.PathLike[str]) -> DatasetInfo:
     """Read the summary of the dataset at ``root`` (DatasetError if it fails `open_intact`)."""
     ds = open_intact(root)
-    table = ds.table
+    table = ds.columns(["task", "learner", "human", "source", "duration_s"])
     files = ds.manifest.files
     keys = [_strings(table, name) for name in ("task", "learner", "human")]
     durations = _column(table, "duration_s")
@@ -69,7 +69,7 @@ def dataset_info(root: str | os.PathLike[str]) -> DatasetInfo:
         name=ds.manifest.name,
         format_version=ds.manifest.format_version,
         created_by=ds.manifest.created_by,
-        sessions=table.num_rows,
+        sessions=ds.checked.num_rows,
         tasks=_counter(keys[0]),
         learners=_counter(keys[1]),
         humans=_counter(keys[2]),

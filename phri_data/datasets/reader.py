@@ -36,7 +36,7 @@ import dataclasses
 import json
 import math
 import os
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -47,7 +47,11 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from phri_data.datasets.integrity.checks import ROW_TABLES, check_sessions_table
+from phri_data.datasets.integrity.checks import (
+    REQUIRED_SESSION_COLUMNS,
+    ROW_TABLES,
+    check_sessions_table,
+)
 from phri_data.errors import ConfigError, DatasetError, PhriDataError
 from phri_data.recorders.config import SessionConfig, session_config_from_dict
 from phri_data.schema.records import StepBlock
@@ -84,14 +88,25 @@ class SessionEntry:
 
 @dataclass(frozen=True)
 class Dataset:
-    """An opened dataset: root path, manifest and the sessions table (its sessions, in
-    manifest order, are `sessions`, built on first use)."""
+    """An opened dataset: root path, manifest and the checked columns of the sessions table
+    (the full `table` and its sessions, in manifest order, `sessions`, are read on first use)."""
 
     path: Path
     manifest: Manifest
-    table: pa.Table
+    checked: pa.Table
+    """The columns of ``sessions.parquet`` `open_dataset` checked: session_id, task and every
+    numeric one (what `info` needs is read with `columns`, never the JSON columns)."""
     configs: Mapping[str, str] = field(default_factory=dict)
     """``config_json`` replacements by session id (`with_configs`)."""
+
+    @cached_property
+    def table(self) -> pa.Table:
+        """Every column of ``sessions.parquet``."""
+        return read_parquet(self.sessions_table)
+
+    def columns(self, names: Sequence[str]) -> pa.Table:
+        """The columns ``names`` of ``sessions.parquet`` that it has (a column read)."""
+        return _read_columns(self.sessions_table, names)
 
     @property
     def sessions_table(self) -> Path:
@@ -125,10 +140,10 @@ class Dataset:
     def require_intact(self) -> None:
         """Raise DatasetError (with a hint to run `phri dataset verify`) when a listed session
         has no row (vectorised)."""
-        if self.table.num_rows == len(self.manifest.sessions):
+        if self.checked.num_rows == len(self.manifest.sessions):
             return  # unique rows, each of a listed session (`check_sessions_table`): all there
         listed = pa.array(self.manifest.sessions, pa.string())
-        absent = pc.invert(pc.is_in(listed, value_set=self.table.column("session_id")))
+        absent = pc.invert(pc.is_in(listed, value_set=self.checked.column("session_id")))
         if pc.any(absent).as_py():
             first = pc.filter(listed, absent).to_pylist()[:5]
             raise DatasetError(f"{self.sessions_table}: no row for listed sessions {first}")
@@ -179,7 +194,7 @@ class Dataset:
     def with_configs(self, configs: Mapping[str, str]) -> Dataset:
         """The same dataset with the ``config_json`` of some sessions replaced (session id ->
         JSON `SessionConfig`), e.g. real sessions given their participants' twins."""
-        return Dataset(self.path, self.manifest, self.table, {**self.configs, **configs})
+        return Dataset(self.path, self.manifest, self.checked, {**self.configs, **configs})
 
     def config(self, session_id: str) -> SessionConfig:
         """The session's resolved `SessionConfig` from its ``config_json`` column."""
@@ -213,9 +228,16 @@ def open_dataset(path: str | os.PathLike[str]) -> Dataset:
         if problem is not None:
             raise DatasetError(problem)
     table_path = root / SESSIONS_TABLE
-    table = read_parquet(table_path)
-    check_sessions_table(table, manifest, table_path)
-    return Dataset(path=root, manifest=manifest, table=table)
+    if not table_path.is_file():
+        raise DatasetError(f"{table_path}: table not found")
+    try:
+        schema = pq.read_schema(table_path)
+    except (pa.ArrowException, OSError) as err:
+        raise DatasetError(f"{table_path}: not a readable Parquet file: {err}") from err
+    numeric = [f.name for f in schema if _numeric(f.type)]
+    checked = _read_columns(table_path, [*REQUIRED_SESSION_COLUMNS, *numeric])
+    check_sessions_table(checked, manifest, table_path)
+    return Dataset(path=root, manifest=manifest, checked=checked)
 
 
 def open_intact(path: str | os.PathLike[str]) -> Dataset:
@@ -223,6 +245,23 @@ def open_intact(path: str | os.PathLike[str]) -> Dataset:
     dataset = open_dataset(path)
     dataset.require_intact()
     return dataset
+
+
+def _numeric(dtype: pa.DataType) -> bool:
+    while pa.types.is_list(dtype) or pa.types.is_fixed_size_list(dtype):
+        dtype = dtype.value_type
+    return bool(pa.types.is_floating(dtype))
+
+
+def _read_columns(path: Path, names: Sequence[str]) -> pa.Table:
+    """The columns ``names`` (those present, in file order) of a Parquet table."""
+    if not path.is_file():
+        raise DatasetError(f"{path}: table not found")
+    try:
+        present = pq.read_schema(path).names
+        return pq.read_table(path, columns=[n for n in present if n in set(names)])
+    except (pa.ArrowException, OSError) as err:
+        raise DatasetError(f"{path}: not a readable Parquet file: {err}") from err
 
 
 def _stat_problem(root: Path, rel: str, size: int) -> str | None:

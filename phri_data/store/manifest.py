@@ -456,57 +456,85 @@ def parquet_file_table(data: bytes, where: Path) -> pa.Table:
 
 def parse_file_table(table: pa.Table) -> tuple[FileTable, tuple[str, ...], list[str]]:
     """The valid files and sessions of a file table, and one problem per invalid row (row
-    number, field, value: the row is left out). Vectorised; paths outside the plain pattern
-    are checked one by one with `check_relative_path`."""
-    sid = table.column("session_id").combine_chunks()
-    path = table.column("path").combine_chunks()
-    size = table.column("bytes").combine_chunks()
-    digest = table.column("sha256").combine_chunks()
-    marker = _mask(pc.is_null(path))
+    number, field, value: the row is left out). Vectorised (~1 s for 10^6 sessions); paths
+    outside the plain pattern are checked one by one with `check_relative_path`."""
+    marker = _mask(pc.is_null(table.column("path")))
+    k = int(marker.sum())
+    if marker[:k].all():  # the writer's order: session rows, then file rows (no copy)
+        s_rows, f_rows = np.arange(k), np.arange(k, len(table))
+        s_part, f_part = table.slice(0, k), table.slice(k)
+    else:
+        s_rows, f_rows = np.flatnonzero(marker), np.flatnonzero(~marker)
+        s_part, f_part = table.take(pa.array(s_rows)), table.take(pa.array(f_rows))
     problems: dict[int, str] = {}
+    s_bad, s_ids, s_msgs = _session_rows(s_part)
+    f_bad, f_msgs = _file_rows(f_part)
+    for rows, bad, msgs in ((s_rows, s_bad, s_msgs), (f_rows, f_bad, f_msgs)):
+        for i in np.flatnonzero(bad):
+            problems[int(rows[i])] = f"row {rows[i]}: {msgs[int(i)]}"
+    s_ok = np.flatnonzero(~s_bad)
+    f_ok = pa.array(np.flatnonzero(~f_bad))
+    files = f_part.take(f_ok) if len(f_ok) < f_part.num_rows else f_part
+    ids = s_ids if len(s_ok) == len(s_ids) else s_ids.take(pa.array(s_ok))
+    ft = FileTable(*(files.column(c).combine_chunks() for c in ("path", "bytes", "sha256")))
+    return ft, tuple(ids.to_pylist()), [problems[i] for i in sorted(problems)]
 
-    def flag(mask: np.ndarray, message: Any) -> None:
-        for i in np.flatnonzero(mask):
-            problems.setdefault(int(i), message(int(i)))
 
-    plain_id = _mask(pc.match_substring_regex(sid, _SESSION_ID)) & ~_mask(
+def _session_rows(part: pa.Table) -> tuple[np.ndarray, pa.Array, dict[int, str]]:
+    """Bad-row mask, ids and messages of the session rows (``path`` null)."""
+    sid = part.column("session_id").combine_chunks()
+    msgs: dict[int, str] = {}
+    plain = _mask(pc.match_substring_regex(sid, _SESSION_ID)) & ~_mask(
         pc.match_substring(sid, "..")
     )
-    flag(marker & ~plain_id, lambda i: f"row {i}: session_id {sid[i].as_py()!r} is not valid")
-    extra = _mask(pc.is_valid(size)) | _mask(pc.is_valid(digest))
-    flag(marker & extra, lambda i: f"row {i}: a session row has bytes or sha256")
-    flag(~marker & _mask(pc.is_null(digest)), lambda i: f"row {i}: sha256 is null")
+    _flag(msgs, ~plain, lambda i: f"session_id {sid[i].as_py()!r} is not valid")
+    extra = _mask(pc.is_valid(part.column("bytes"))) | _mask(pc.is_valid(part.column("sha256")))
+    _flag(msgs, extra, lambda i: "a session row has bytes or sha256")
+    bad = np.zeros(len(sid), bool)
+    bad[list(msgs)] = True
+    keep = np.flatnonzero(~bad)
+    for i in keep[_later_repeats(sid.take(pa.array(keep)) if bad.any() else sid)]:
+        msgs[int(i)] = f"duplicate session id {sid[int(i)].as_py()!r}"
+        bad[i] = True
+    return bad, sid, msgs
+
+
+def _file_rows(part: pa.Table) -> tuple[np.ndarray, dict[int, str]]:
+    """Bad-row mask and messages of the file rows."""
+    sid = part.column("session_id").combine_chunks()
+    path = part.column("path").combine_chunks()
+    size = part.column("bytes").combine_chunks()
+    msgs: dict[int, str] = {}
+    _flag(msgs, _mask(pc.is_null(part.column("sha256"))), lambda i: "sha256 is null")
     negative = _mask(pc.is_null(size)) | _mask(pc.less(size, 0))
-    flag(~marker & negative, lambda i: f"row {i}: bytes = {size[i].as_py()!r} is not a size")
+    _flag(msgs, negative, lambda i: f"bytes = {size[i].as_py()!r} is not a size")
     owned = _mask(pc.equal(path, pc.binary_join_element_wise("sessions/", sid, ".mcap", "")))
     owned |= _mask(pc.equal(path, pc.binary_join_element_wise(_STEPS, sid, ".parquet", "")))
-    looks = _mask(pc.starts_with(path, "sessions/")) | _mask(pc.starts_with(path, _STEPS))
-    orphan = [int(i) for i in np.flatnonzero(looks & ~marker & _mask(pc.is_null(sid)))]
     wrong = _mask(pc.is_valid(sid)) & ~owned
-    wrong[[i for i in orphan if session_of(str(path[i].as_py())) is not None]] = True
-    flag(
-        ~marker & wrong,
-        lambda i: (
-            f"row {i}: session_id {sid[i].as_py()!r} is not the session of {path[i].as_py()!r}"
-        ),
+    for i in np.flatnonzero(_mask(pc.is_null(sid))):  # dataset-wide files: a few
+        wrong[i] = session_of(str(path[int(i)].as_py())) is not None
+    _flag(
+        msgs,
+        wrong,
+        lambda i: f"session_id {sid[i].as_py()!r} is not the session of {path[i].as_py()!r}",
     )
-    plain = _mask(pc.match_substring_regex(path, _PLAIN_PATH))
-    for i in np.flatnonzero(~marker & ~plain):
+    for i in np.flatnonzero(~_mask(pc.match_substring_regex(path, _PLAIN_PATH))):
         try:
-            check_relative_path(str(path[i].as_py()), f"row {i}")
+            check_relative_path(str(path[int(i)].as_py()), "path")
         except DatasetError as err:
-            problems.setdefault(int(i), f"{err} (entry ignored)")
-    good = np.ones(len(table), bool)
-    good[list(problems)] = False
-    for mask, column, what in ((marker, sid, "session id"), (~marker, path, "path")):
-        keep = np.flatnonzero(mask & good)
-        for i in keep[_later_repeats(column.take(pa.array(keep)))]:
-            problems[int(i)] = f"row {i}: duplicate {what} {column[int(i)].as_py()!r}"
-            good[i] = False
-    files = pa.array(np.flatnonzero(~marker & good))
-    sessions = sid.take(pa.array(np.flatnonzero(marker & good))).to_pylist()
-    ft = FileTable(path.take(files), size.take(files), digest.take(files))
-    return ft, tuple(str(s) for s in sessions), [problems[i] for i in sorted(problems)]
+            msgs.setdefault(int(i), f"{str(err).removeprefix('path: ')} (entry ignored)")
+    bad = np.zeros(len(path), bool)
+    bad[list(msgs)] = True
+    keep = np.flatnonzero(~bad)
+    for i in keep[_later_repeats(path.take(pa.array(keep)) if bad.any() else path)]:
+        msgs[int(i)] = f"duplicate path {path[int(i)].as_py()!r}"
+        bad[i] = True
+    return bad, msgs
+
+
+def _flag(msgs: dict[int, str], mask: np.ndarray, message: Any) -> None:
+    for i in np.flatnonzero(mask):
+        msgs.setdefault(int(i), message(int(i)))
 
 
 def _mask(array: pa.Array) -> np.ndarray:

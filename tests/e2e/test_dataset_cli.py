@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import platform
 import shutil
 from pathlib import Path
@@ -15,6 +14,7 @@ from helpers import run_cli, tree_bytes
 
 from phri_data.cli.main import main
 from phri_data.schema.records import FORMAT_VERSION
+from phri_data.store.manifest import read_manifest
 
 SESSIONS = ["cup-none-rational-s0-0000", "cup-none-rational-s0-0001"]
 COMMANDS = ("info", "verify", "repair", "sql", "merge", "split")
@@ -120,7 +120,7 @@ def test_merge_and_split(
     )
     assert result.code == 0, result.err
     assert result.out.count("(kept once)") == 2 and f"wrote 2 sessions to {merged}" in result.out
-    assert json.loads((merged / "dataset.json").read_text())["sessions"] == SESSIONS
+    assert list(read_manifest(merged).sessions) == SESSIONS
     parts = tmp_path / "parts"
     result = run_cli(
         capsys,

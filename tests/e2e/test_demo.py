@@ -2,20 +2,21 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import pytest
 from helpers import run_cli
+
+from phri_data.store.manifest import read_manifest
 
 
 def test_demo_records_and_summarises(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     out = tmp_path / "demo"
     result = run_cli(capsys, "demo", "--out", str(out), "--sessions", "1", "--no-check", "--quiet")
     assert result.code == 0, result.err
-    manifest = json.loads((out / "dataset" / "dataset.json").read_text())
-    tasks = {sid.split("-")[0] for sid in manifest["sessions"]}
-    learners = {sid.split("-")[1] for sid in manifest["sessions"]}
+    manifest = read_manifest(out / "dataset")
+    tasks = {sid.split("-")[0] for sid in manifest.sessions}
+    learners = {sid.split("-")[1] for sid in manifest.sessions}
     assert tasks == {"cup", "table", "laptop"} and learners == {"none", "map"}
     for task in ("cup", "table", "laptop"):
         assert any(line.split()[:2] == [task, "map"] for line in result.out.splitlines())

@@ -16,6 +16,7 @@ from mcap_ros2.decoder import DecoderFactory
 from phri_data.cli.main import main
 from phri_data.robot.description import LINK_NAMES
 from phri_data.schema.records import FORMAT_VERSION
+from phri_data.store.manifest import read_manifest
 
 RECORD = [
     "record",
@@ -47,19 +48,19 @@ def _mcaps(dataset: Path) -> list[Path]:
 
 
 def test_manifest_lists_every_file_with_its_hash(dataset: Path) -> None:
-    manifest = json.loads((dataset / "dataset.json").read_text())
-    assert manifest["format_version"] == FORMAT_VERSION
-    assert manifest["sessions"] == ["table-map-rational-s3-0000", "table-map-rational-s3-0001"]
+    manifest = read_manifest(dataset)
+    assert manifest.format_version == FORMAT_VERSION
+    assert manifest.sessions == ("table-map-rational-s3-0000", "table-map-rational-s3-0001")
     on_disk = {
         p.relative_to(dataset).as_posix()
         for p in dataset.rglob("*")
-        if p.is_file() and p.name != "dataset.json"
+        if p.is_file() and p.name != "dataset.json" and p.name != "files.parquet"
     }
-    assert set(manifest["files"]) == on_disk
+    assert set(manifest.files) == on_disk
     import hashlib
 
-    for rel, entry in manifest["files"].items():
-        assert hashlib.sha256((dataset / rel).read_bytes()).hexdigest() == entry["sha256"]
+    for rel, entry in manifest.files.items():
+        assert hashlib.sha256((dataset / rel).read_bytes()).hexdigest() == entry.sha256
 
 
 def test_rerun_mcap_check_passes(dataset: Path) -> None:

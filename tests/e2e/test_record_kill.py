@@ -3,7 +3,6 @@ the interrupted MCAP's flushed data is recoverable as a prefix of the complete r
 
 from __future__ import annotations
 
-import json
 import os
 import random
 import signal
@@ -18,6 +17,7 @@ from mcap.stream_reader import StreamReader
 from phri_data.cli.main import main
 from phri_data.datasets.integrity.repair import repair_dataset
 from phri_data.datasets.integrity.verify import verify_dataset
+from phri_data.store.manifest import read_manifest
 from phri_data.store.mcapfile.scan import McapScan, scan_mcap
 
 ARGS = [
@@ -67,9 +67,9 @@ def test_killed_recorder_leaves_consistent_dataset(tmp_path: Path) -> None:
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert second.exists(), "the recorder never reached the second session"
-    manifest = json.loads((out / "dataset.json").read_text())
-    assert manifest["sessions"] == ["cup-none-rational-s1-0000"]
-    assert "sessions/cup-none-rational-s1-0001.mcap" not in manifest["files"]
+    manifest = read_manifest(out)
+    assert manifest.sessions == ("cup-none-rational-s1-0000",)
+    assert "sessions/cup-none-rational-s1-0001.mcap" not in manifest.files
     complete = tmp_path / "complete"
     assert main([*ARGS, "--out", str(complete)]) == 0
     partial = _messages(second)
@@ -123,12 +123,12 @@ def test_random_kills_then_repair(tmp_path: Path, reference: dict[str, McapScan]
             for topic, messages in scan.messages.items():
                 assert messages == reference[sid].messages[topic][: len(messages)], (k, sid)
         repair_dataset(out)
-        manifest = json.loads((out / "dataset.json").read_text())
-        for sid in manifest["sessions"]:
+        manifest = read_manifest(out)
+        for sid in manifest.sessions:
             scan = scan_mcap(out / "sessions" / f"{sid}.mcap")
             assert scan.complete, (k, sid)
             assert scan.messages == reference[sid].messages, (k, sid)
-        assert not [f for f in manifest["files"] if ".tmp-" in f], k
+        assert not [f for f in manifest.files if ".tmp-" in f], k
         report = verify_dataset(out)
         assert report.ok, (k, [str(p) for p in report.problems])
         for sid, before in written.items():  # nothing that was written is lost by repair

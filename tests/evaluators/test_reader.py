@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import re
@@ -15,6 +16,7 @@ import pytest
 from phri_data.datasets.reader import open_dataset
 from phri_data.errors import DatasetError
 from phri_data.schema.records import FORMAT_VERSION
+from phri_data.store.manifest import FileEntry, commit_manifest, read_manifest
 
 
 def corrupt_steps(dataset: Path, session_id: str, column: str, row: int, value: float) -> Path:
@@ -33,11 +35,10 @@ def corrupt_steps(dataset: Path, session_id: str, column: str, row: int, value: 
 
 def relist(dataset: Path, rel: str) -> None:
     """Update dataset.json's size and sha256 of ``rel`` (a careless but consistent edit)."""
-    manifest = dataset / "dataset.json"
-    obj = json.loads(manifest.read_text())
+    m = read_manifest(dataset)
     data = (dataset / rel).read_bytes()
-    obj["files"][rel] = {"sha256": hashlib.sha256(data).hexdigest(), "bytes": len(data)}
-    manifest.write_text(json.dumps(obj))
+    entry = FileEntry(sha256=hashlib.sha256(data).hexdigest(), bytes=len(data))
+    commit_manifest(dataset, dataclasses.replace(m, files={**m.files, rel: entry}))
 
 
 def test_opens_the_sessions_in_manifest_order_with_rows_steps_and_configs(
@@ -45,7 +46,7 @@ def test_opens_the_sessions_in_manifest_order_with_rows_steps_and_configs(
 ) -> None:
     ds = open_dataset(small_dataset)
     ids = [e.session_id for e in ds]
-    assert ids == list(json.loads((small_dataset / "dataset.json").read_text())["sessions"])
+    assert ids == list(read_manifest(small_dataset).sessions)
     assert [e.task for e in ds] == ["table", "cup", "cup", "transport"]
     sid = ids[0]
     ds.check_session(sid)
@@ -70,9 +71,9 @@ def test_a_folder_without_manifest_is_not_a_dataset(tmp_path: Path) -> None:
 def test_a_newer_major_format_version_is_refused_naming_both(dataset_copy: Path) -> None:
     manifest = dataset_copy / "dataset.json"
     obj = json.loads(manifest.read_text())
-    obj["format_version"] = "2.0.0"
+    obj["format_version"] = "3.0.0"
     manifest.write_text(json.dumps(obj))
-    with pytest.raises(DatasetError, match=rf"2\.0\.0.*newer.*{re.escape(FORMAT_VERSION)}"):
+    with pytest.raises(DatasetError, match=rf"3\.0\.0.*newer.*{re.escape(FORMAT_VERSION)}"):
         open_dataset(dataset_copy)
 
 
@@ -127,10 +128,8 @@ def test_bad_config_json_is_named(dataset_copy: Path) -> None:
 
 
 def test_a_session_listed_without_a_row_is_invalid(dataset_copy: Path) -> None:
-    manifest = dataset_copy / "dataset.json"
-    obj = json.loads(manifest.read_text())
-    obj["sessions"].append("ghost-0001")
-    manifest.write_text(json.dumps(obj))
+    m = read_manifest(dataset_copy)
+    commit_manifest(dataset_copy, dataclasses.replace(m, sessions=(*m.sessions, "ghost-0001")))
     ds = open_dataset(dataset_copy)
     with pytest.raises(DatasetError, match=r"ghost-0001.*has no row"):
         ds.check_session("ghost-0001")

@@ -82,7 +82,11 @@ def check_sessions_table(table: pa.Table, manifest: Manifest, where: Path) -> No
     missing = [c for c in REQUIRED_SESSION_COLUMNS if c not in table.column_names]
     if missing:
         raise DatasetError(f"{where}: missing columns {missing}")
-    ids = table.column("session_id")
+    ids = table.column("session_id").combine_chunks()
+    listed = pa.array(manifest.sessions, pa.string())
+    if len(ids) == len(listed) and ids.type == listed.type and ids.equals(listed):
+        _check_finite(table, where)  # the writers' case: one row per session, in order
+        return
     if not pa.types.is_string(ids.type) or ids.null_count:
         bad = ids.to_pylist()
         i = next((i for i, v in enumerate(bad) if not isinstance(v, str) or not v), 0)
@@ -95,11 +99,14 @@ def check_sessions_table(table: pa.Table, manifest: Manifest, where: Path) -> No
         counts = pc.value_counts(ids).flatten()
         dupes = pc.filter(counts[0], pc.greater(counts[1], 1)).to_pylist()
         raise DatasetError(f"{where}: duplicate session ids {sorted(dupes)[:5]}")
-    listed = pa.array(manifest.sessions, pa.string())
     unlisted = pc.invert(pc.is_in(ids, value_set=listed))
     if pc.any(unlisted).as_py():
         extra = sorted(pc.filter(ids, unlisted).to_pylist())
         raise DatasetError(f"{where}: rows of sessions not in {MANIFEST_NAME}: {extra[:5]}")
+    _check_finite(table, where)
+
+
+def _check_finite(table: pa.Table, where: Path) -> None:
     problems = nonfinite_problems(table)
     if problems:
         raise DatasetError(f"{where}: {problems[0]}")
