@@ -66,3 +66,42 @@ def interpolate(
 ) -> tuple[Array, Array]:
     """One-shot `WaypointInterpolator(waypoints_rad, t_waypoints_s)(t_s)`: (q (N, 7), qd (N, 7))."""
     return WaypointInterpolator(waypoints_rad, t_waypoints_s)(t_s)
+
+
+class SampledReference:
+    """`WaypointInterpolator` values on the fixed sample grid t_k = k·dt_s, k = 0 … n−1, for
+    consecutive row ranges, evaluated in windows that double from ``first`` to ``largest``
+    samples (one spline call per window instead of one per block; `__call__` per point, so
+    every value equals a direct evaluation at t_k exactly).
+
+    `rows` (k0, k1) returns q_d (k1−k0, 7) rad and qd_d (k1−k0, 7) rad/s; a range outside the
+    current window starts the next window at k0 (a session loop asks for consecutive blocks).
+    """
+
+    def __init__(
+        self,
+        interpolator: WaypointInterpolator,
+        dt_s: float,
+        n: int,
+        first: int = 100,
+        largest: int = 1000,
+    ) -> None:
+        if not (0 < first <= largest):
+            raise PlanningError(f"window sizes need 0 < first <= largest, got {first}, {largest}")
+        self.interpolator, self.dt_s, self.n = interpolator, float(dt_s), int(n)
+        self._next, self._largest = first, largest
+        self._lo = self._hi = 0
+        self._q = self._qd = np.zeros((0, N_JOINTS))
+
+    def rows(self, k0: int, k1: int) -> tuple[Array, Array]:
+        """(q_d, qd_d) at samples k0 … k1−1 (views into the current window)."""
+        if not (0 <= k0 < k1 <= self.n) or k1 - k0 > self._largest:
+            raise PlanningError(f"rows {k0}:{k1} outside 0:{self.n} or wider than the window")
+        if not (self._lo <= k0 and k1 <= self._hi):
+            hi = min(self.n, max(k1, k0 + self._next))
+            t = np.arange(k0, hi, dtype=np.int64).astype(np.float64) * self.dt_s
+            self._q, self._qd = self.interpolator(t)
+            self._lo, self._hi = k0, hi
+            self._next = min(2 * self._next, self._largest)
+        a, b = k0 - self._lo, k1 - self._lo
+        return self._q[a:b], self._qd[a:b]

@@ -29,12 +29,14 @@ from phri_data.faults import NO_FAULTS, Faults
 from phri_data.learners import Learner
 from phri_data.learners.observations import interaction_sample
 from phri_data.learners.options import pending_advice
+from phri_data.planning.interpolation import SampledReference
+from phri_data.planning.trajectory import Trajectory
 from phri_data.recorders.config import SessionConfig
 from phri_data.recorders.setup import SessionSetup, build_session
 from phri_data.recorders.sink import NullSink, SessionSink
 from phri_data.recorders.summary import SessionTrace
 from phri_data.robot.world import PHYSICS_DT_S
-from phri_data.schema.records import StepBlock, concat_blocks
+from phri_data.schema.records import StepBlock
 
 NS_PER_S = 1_000_000_000
 STEP_NS = round(PHYSICS_DT_S * NS_PER_S)
@@ -42,7 +44,10 @@ STEP_NS = round(PHYSICS_DT_S * NS_PER_S)
 
 @dataclass
 class SessionRun:
-    """Everything one session produced (what the tables and summary are computed from)."""
+    """Everything one session produced (what the tables and summary are computed from).
+
+    ``steps`` holds the session's 1 kHz samples as one `StepBlock` (a list, as every consumer
+    takes consecutive blocks)."""
 
     setup: SessionSetup
     steps: list[StepBlock] = field(default_factory=list)
@@ -57,19 +62,25 @@ def run_session(
     learner: Learner | None = None,
 ) -> SessionRun:
     """Simulate one session, writing its MCAP to `mcap_path` (None: write nothing, e.g. for a
-    closed-loop evaluation); returns the in-memory record. ``faults``: `phri_data.faults`.
-    ``learner``: the previous episode's (`build_session`); the run's is ``run.setup.learner``."""
+    closed-loop evaluation; the hand stream, which only the MCAP holds, is then not simulated);
+    returns the in-memory record. ``faults``: `phri_data.faults`. ``learner``: the previous
+    episode's (`build_session`); the run's is ``run.setup.learner``."""
     setup = build_session(config, learner)
     loop = _Loop(setup)
     if mcap_path is None:
-        loop.run(NullSink())
+        loop.run(NullSink(), with_hand=False)
     else:
         with setup.open_writer(mcap_path, faults) as writer:
-            loop.run(writer)
+            loop.run(writer, with_hand=True)
     return SessionRun(setup=setup, steps=loop.steps, trace=loop.trace, q_final=loop.q_final)
 
 
 class _Loop:
+    """One session's loop. Per 100 ms block only what feeds back runs: the plan reference (a
+    `SampledReference` window), the human, one rollout, the sensed torque and the learner's
+    interaction sample; the 1 kHz records are assembled once per flushed second from
+    whole-session arrays (row k = sample k), and the session's steps are views of them."""
+
     def __init__(self, setup: SessionSetup) -> None:
         self.s = setup
         self.cfg = setup.config
@@ -84,77 +95,116 @@ class _Loop:
         world = setup.world
         self.gains = world.gains
         self.n_ctrl = world.model.nu
-        nstate_spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-        self.state_spec = nstate_spec
-        self.control_spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED
+        self.state_spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        self.control_spec = int(mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED)
         self.n_body = world.model.nbody
         self.xfrc_cols = self.n_ctrl + 6 * world.ee_body_id + np.arange(6)
         # indices of qpos / qvel inside a FULLPHYSICS state vector: [time, qpos, qvel, ...]
         self.q_idx = 1 + world.qpos_adr
         self.qd_idx = 1 + world.model.nq + world.qvel_adr
+        self._reference: tuple[Trajectory, SampledReference] | None = None
 
-    def run(self, writer: SessionSink) -> None:
+    def _plan_rows(self, k0: int, k1: int) -> tuple[np.ndarray, np.ndarray]:
+        """q_d, qd_d (k1 − k0, 7) of the plan in force at samples k0 … k1 − 1."""
+        plan = self.s.learner.plan()
+        if self._reference is None or self._reference[0] is not plan:
+            spline = self.s.interpolator(plan)
+            span = round(self.cfg.flush_every_s / PHYSICS_DT_S)
+            ref = SampledReference(spline, PHYSICS_DT_S, self.n_steps, self.block, span)
+            self._reference = (plan, ref)
+        return self._reference[1].rows(k0, k1)
+
+    def run(self, writer: SessionSink, with_hand: bool = True) -> None:
         s, world, n, blk = self.s, self.s.world, self.n_steps, self.block
         model, data = world.model, world.data
         world.reset(s.start_q)
         # Whole-session state and sensor rows; row k = before physics step k+1 (row 0: start).
-        # `mujoco.rollout` writes each block's rows in place.
+        # The rollout writes each block's rows in place.
         states = np.zeros((n + 1, mujoco.mj_stateSize(model, self.state_spec)))
         mujoco.mj_getState(model, data, states[0], self.state_spec)
         sens = np.zeros((n + 1, model.nsensordata))
         sens[0] = data.sensordata
+        ee = _EeRows(sens)
+        # the 1 kHz columns of the steps, row k = sample k
+        t_ns = np.arange(n, dtype=np.int64) * STEP_NS
+        t_s = np.arange(n, dtype=np.int64).astype(np.float64) * PHYSICS_DT_S
+        q_des, qd_des = np.empty((n, 7)), np.empty((n, 7))
+        wrench, tau_h = np.empty((n, 6)), s.sensor_noise(n)
+        q, qd, tau_cmd = np.empty((n, 7)), np.empty((n, 7)), np.empty((n, 7))
         self.trace.record_plan(s.learner, 0, writer)
         control = np.zeros((1, blk, self.n_ctrl + 6 * self.n_body))
+        ctrl = control[0]
         flush_blocks = round(self.cfg.flush_every_s / self.cfg.block_s)
-        unwritten = 0
-        for b in range(self.n_blocks):
-            k0, k1 = b * blk, (b + 1) * blk
-            k = np.arange(k0, k1)
-            t_s = k.astype(np.float64) * PHYSICS_DT_S
-            q_des, qd_des = s.interpolate(s.learner.plan(), t_s)
-            wrench = s.human.wrench(t_s, *_ee_states(sens, np.maximum(k - self.delay_steps, 0)))
-            control[0, :, :7] = q_des
-            control[0, :, 7:14] = self.gains.velocity_control(qd_des)
-            control[0][:, self.xfrc_cols] = wrench
-            rollout.rollout(
-                model,
-                data,
-                states[k0],
-                control,
-                control_spec=self.control_spec,
-                state=states[k0 + 1 : k1 + 1].reshape(1, blk, -1),
-                sensordata=sens[k0 + 1 : k1 + 1].reshape(1, blk, -1),
-            )
-            q, qd = states[k0:k1, self.q_idx], states[k0:k1, self.qd_idx]
-            step = StepBlock(
-                t_ns=k.astype(np.int64) * STEP_NS,
+        f0 = 0  # first sample not yet written
+        with rollout.Rollout(nthread=0) as physics:
+            for b in range(self.n_blocks):
+                k0, k1 = b * blk, (b + 1) * blk
+                qd_b, qdd_b = self._plan_rows(k0, k1)
+                q_des[k0:k1], qd_des[k0:k1] = qd_b, qdd_b
+                w = s.human.wrench(t_s[k0:k1], *ee.delayed(k0, k1, self.delay_steps))
+                wrench[k0:k1] = w
+                ctrl[:, :7] = qd_b
+                ctrl[:, 7:14] = self.gains.velocity_control(qdd_b)
+                ctrl[:, self.xfrc_cols] = w
+                physics.rollout(
+                    [model],
+                    [data],
+                    states[k0 : k0 + 1],
+                    control,
+                    control_spec=self.control_spec,
+                    skip_checks=True,
+                    nstep=blk,
+                    state=states[None, k0 + 1 : k1 + 1],
+                    sensordata=sens[None, k0 + 1 : k1 + 1],
+                )
+                ee.simulated(k1)
+                s.add_human_torque(tau_h[k0:k1], states[k0:k1, self.q_idx], w)
+                self._interaction_sample(
+                    writer,
+                    k1 * PHYSICS_DT_S,
+                    states[k1, self.q_idx],
+                    states[k1, self.qd_idx],
+                    sens[k1, :3],
+                    tau_h[k0:k1],
+                    w,
+                )
+                if (b + 1) % flush_blocks == 0 or b + 1 == self.n_blocks:
+                    # samples reach the file once per flushed second: fewer, larger calls
+                    q[f0:k1], qd[f0:k1] = states[f0:k1, self.q_idx], states[f0:k1, self.qd_idx]
+                    tau_cmd[f0:k1] = self.gains.torque(
+                        q_des[f0:k1], qd_des[f0:k1], q[f0:k1], qd[f0:k1]
+                    )
+                    rows = slice(f0, k1)
+                    second = StepBlock(
+                        t_ns=t_ns[rows],
+                        q_rad=q[rows],
+                        qd_rad_s=qd[rows],
+                        tau_cmd_Nm=tau_cmd[rows],
+                        ee_pos_world_m=ee.pos[rows],
+                        ee_quat_world_xyzw=ee.quat[rows],
+                        wrench_ee_N=wrench[rows],
+                        tau_human_Nm=tau_h[rows],
+                    )
+                    f0 = k1
+                    writer.write_steps(second)
+                    if with_hand:  # mocap never feeds back: batch it
+                        hand = s.hand_block(second, self.hand_every)
+                        if hand is not None:
+                            writer.write_hand(hand)
+                    writer.flush()
+        whole = slice(0, n)
+        self.steps = [
+            StepBlock(
+                t_ns=t_ns,
                 q_rad=q,
                 qd_rad_s=qd,
-                tau_cmd_Nm=self.gains.torque(q_des, qd_des, q, qd),
-                ee_pos_world_m=sens[k0:k1, :3],
-                ee_quat_world_xyzw=sens[k0:k1, _XYZW],
+                tau_cmd_Nm=tau_cmd,
+                ee_pos_world_m=ee.pos[whole],
+                ee_quat_world_xyzw=ee.quat[whole],
                 wrench_ee_N=wrench,
-                tau_human_Nm=s.sense_torque(q, wrench),
+                tau_human_Nm=tau_h,
             )
-            self.steps.append(step)
-            self._interaction_sample(
-                writer,
-                k1 * PHYSICS_DT_S,
-                states[k1, self.q_idx],
-                states[k1, self.qd_idx],
-                sens[k1, :3],
-                step.tau_human_Nm,
-                wrench,
-            )
-            if (b + 1) % flush_blocks == 0 or b + 1 == self.n_blocks:
-                # samples reach the file once per flushed second: fewer, larger encoder calls
-                second = concat_blocks(self.steps[unwritten:])
-                unwritten = len(self.steps)
-                writer.write_steps(second)
-                hand = s.hand_block(second, self.hand_every)  # mocap never feeds back: batch it
-                if hand is not None:
-                    writer.write_hand(hand)
-                writer.flush()
+        ]
         self.q_final = states[n, self.q_idx]
         self.trace.finish(writer, self.q_final, int(n * STEP_NS))
 
@@ -186,25 +236,55 @@ _XYZW = np.array([4, 5, 6, 3])
 """Columns of the EE quaternion as xyzw in a sensordata row ([pos (3), quat wxyz (4)])."""
 
 
-def _ee_states(sens: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, ...]:
-    """EE position (N, 3), quaternion xyzw (N, 4), velocity (N, 3) and angular velocity (N, 3)
-    at sensordata rows (N,), velocities by backward differences (zero at row 0)."""
-    prev = np.maximum(rows - 1, 0)
-    pos, quat = sens[rows, :3], sens[rows][:, _XYZW]
-    vel = (pos - sens[prev, :3]) / PHYSICS_DT_S
-    angvel = _angular_velocity(sens[prev][:, _XYZW], quat, PHYSICS_DT_S)
-    return pos, quat, vel, angvel
+class _EeRows:
+    """The EE streams of the simulated sensordata rows (N + 1, 7) [pos (3), quat wxyz (4)]:
+    position (view), quaternion xyzw, and velocity / angular velocity by backward differences
+    (row 0: against itself), each filled once per block as its rows are simulated (`simulated`)."""
+
+    def __init__(self, sens: np.ndarray) -> None:
+        m = sens.shape[0]
+        self.sens, self.pos = sens, sens[:, :3]
+        self.quat, self.vel, self.angvel = np.empty((m, 4)), np.zeros((m, 3)), np.zeros((m, 3))
+        self.quat[0] = sens[0, _XYZW]
+        self.angvel[:1] = _angular_velocity(self.quat[:1], self.quat[:1], PHYSICS_DT_S)  # ~1e-14
+        self._done = 1  # rows below are filled
+
+    def simulated(self, upto: int) -> None:
+        """Rows up to and including `upto` are simulated: fill the derived streams."""
+        a, b = self._done, upto + 1
+        self.quat[a:b] = self.sens[a:b, _XYZW]
+        self.vel[a:b] = (self.pos[a:b] - self.pos[a - 1 : b - 1]) / PHYSICS_DT_S
+        self.angvel[a:b] = _angular_velocity(self.quat[a - 1 : b - 1], self.quat[a:b], PHYSICS_DT_S)
+        self._done = b
+
+    def delayed(self, k0: int, k1: int, delay: int) -> tuple[np.ndarray, ...]:
+        """Position (N, 3), quaternion xyzw (N, 4), velocity (N, 3) and angular velocity (N, 3)
+        at rows max(k − delay, 0), k = k0 … k1 − 1 (already simulated: delay ≥ k1 − k0)."""
+        lo = k0 - delay
+        rows: slice | np.ndarray = (
+            slice(lo, k1 - delay) if lo >= 0 else np.maximum(np.arange(lo, k1 - delay), 0)
+        )
+        return self.pos[rows], self.quat[rows], self.vel[rows], self.angvel[rows]
+
+
+# q1 ⊗ conj(q0) as 4 products per component (vx, vy, vz, w), summed in this order:
+# term t of component c is q1[_Q1[t, c]] · q0[_Q0[t, c]] · _SIGN[t, c]
+_Q1 = np.array([[3, 3, 3, 3], [0, 0, 0, 0], [1, 1, 1, 1], [2, 2, 2, 2]]).reshape(-1)
+_Q0 = np.array([[0, 1, 2, 3], [3, 2, 1, 0], [2, 3, 0, 1], [1, 0, 3, 2]]).reshape(-1)
+_SIGN = np.array(
+    [[-1.0, -1.0, -1.0, 1.0], [1.0, 1.0, -1.0, 1.0], [-1.0, 1.0, 1.0, 1.0], [1.0, -1.0, 1.0, 1.0]]
+).reshape(-1)
 
 
 def _angular_velocity(q0: np.ndarray, q1: np.ndarray, dt: float) -> np.ndarray:
     """World-frame angular velocity (N, 3) rad/s between xyzw quaternions q0 → q1 (N, 4)."""
-    # ω ≈ 2 vec(q1 ⊗ q0⁻¹) / dt, sign-corrected to the short way round
-    x0, y0, z0, w0 = -q0[:, 0], -q0[:, 1], -q0[:, 2], q0[:, 3]
-    x1, y1, z1, w1 = q1[:, 0], q1[:, 1], q1[:, 2], q1[:, 3]
-    vx = w1 * x0 + x1 * w0 + y1 * z0 - z1 * y0
-    vy = w1 * y0 - x1 * z0 + y1 * w0 + z1 * x0
-    vz = w1 * z0 + x1 * y0 - y1 * x0 + z1 * w0
-    w = w1 * w0 - x1 * x0 - y1 * y0 - z1 * z0
-    sign = np.where(w < 0, -1.0, 1.0)
-    out: np.ndarray = 2.0 * sign[:, None] * np.stack([vx, vy, vz], axis=1) / dt
+    # ω ≈ 2 vec(q1 ⊗ q0⁻¹) / dt, sign-corrected to the short way round; the products are
+    # those of the component-wise formula (vx = w1 x0 + x1 w0 + y1 z0 − z1 y0, … with
+    # x0 = −q0x …) and are summed in its order, so the result is the same to the bit
+    terms = (q1[:, _Q1] * (q0[:, _Q0] * _SIGN)).reshape(-1, 4, 4)
+    v = terms[:, 0] + terms[:, 1]
+    v += terms[:, 2]
+    v += terms[:, 3]
+    sign = np.where(v[:, 3] < 0, -1.0, 1.0)
+    out: np.ndarray = 2.0 * sign[:, None] * v[:, :3] / dt
     return out

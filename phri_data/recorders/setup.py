@@ -61,26 +61,28 @@ class SessionSetup:
     sensor_rng: np.random.Generator
     hand: HandMotion
     predictor: HandPredictor
-    _spline: tuple[Trajectory, WaypointInterpolator] | None = None
 
     @property
     def start_q(self) -> Array:
         return np.asarray(self.task.start_q_rad, dtype=np.float64)
 
-    def interpolate(self, plan: Trajectory, t_s: Array) -> tuple[Array, Array]:
-        """Desired joint angles and velocities (N, 7) of `plan` at times t_s (N,)."""
-        if self._spline is None or self._spline[0] is not plan:
-            self._spline = (plan, WaypointInterpolator(plan.waypoints_rad, plan.t_s))
-        return self._spline[1](t_s)
+    def interpolator(self, plan: Trajectory) -> WaypointInterpolator:
+        """The joint reference of `plan` (the spline of its waypoints)."""
+        return WaypointInterpolator(plan.waypoints_rad, plan.t_s)
 
-    def sense_torque(self, q: Array, wrench: Array) -> Array:
-        """τ_H = J(q)ᵀ F_H + N(0, σ²) per sample; q (N, 7), wrench (N, 6) -> (N, 7) N·m."""
-        tau = self.sensor_rng.normal(0.0, self.config.sensor_noise_Nm, size=(len(q), 7))
+    def sensor_noise(self, n: int) -> Array:
+        """The torque sensor's noise N(0, σ²) (n, 7) N·m of a whole session's n samples (drawn
+        in sample order from the sensor stream: the same numbers block by block)."""
+        out: Array = self.sensor_rng.normal(0.0, self.config.sensor_noise_Nm, size=(n, 7))
+        return out
+
+    def add_human_torque(self, tau: Array, q: Array, wrench: Array) -> None:
+        """τ_H = J(q)ᵀ F_H + noise in place: `tau` (N, 7) N·m holds the noise rows (from
+        `sensor_noise`); q (N, 7) rad, wrench (N, 6) of the same samples."""
         contact = np.flatnonzero(np.any(wrench != 0.0, axis=1))
         if contact.size:
             jac = self.kinematics.ee_poses_and_jacobians(q[contact])[2]
             tau[contact] += np.einsum("nij,ni->nj", jac, wrench[contact])
-        return tau
 
     def hand_block(self, step: StepBlock, every: int) -> HandBlock | None:
         """Hand motion, noisy mocap and Kalman prediction at the samples with k % every == 0."""

@@ -106,17 +106,22 @@ def read_parquet(path: str | os.PathLike[str], schema: pa.Schema | None = None) 
 
 
 def steps_table(session_id: str, blocks: Sequence[StepBlock]) -> pa.Table:
-    """The steps table of one session: every block's rows, in order (t_ns strictly rising)."""
+    """The steps table of one session: every block's rows, in order (t_ns strictly rising).
+
+    A session recorded by the loop is one block: its arrays become the columns as they are."""
     check_session_id(session_id)
     for block in blocks:
         check_arrays(block, f"steps of {session_id}")
     n = sum(len(b) for b in blocks)
-    columns: list[pa.Array] = [pa.array([session_id] * n, pa.string())]
+    columns: list[pa.Array] = [pa.repeat(pa.scalar(session_id, pa.string()), n)]
     for field in STEPS_SCHEMA:
         if field.name == "session_id":
             continue
         parts = [np.asarray(getattr(b, field.name)) for b in blocks]
-        values = np.concatenate(parts) if parts else np.empty((0, *_width(field.type)))
+        if len(parts) == 1:
+            values = parts[0]
+        else:
+            values = np.concatenate(parts) if parts else np.empty((0, *_width(field.type)))
         if field.name == "t_ns" and n > 1 and not (np.diff(values) > 0).all():
             raise SchemaError(f"steps of {session_id}: t_ns must increase strictly across blocks")
         columns.append(_to_arrow(values, field.type))
