@@ -142,7 +142,7 @@ class Dataset:
         has no row (vectorised)."""
         if self.checked.num_rows == len(self.manifest.sessions):
             return  # unique rows, each of a listed session (`check_sessions_table`): all there
-        listed = pa.array(self.manifest.sessions, pa.string())
+        listed = self.manifest.session_ids
         absent = pc.invert(pc.is_in(listed, value_set=self.checked.column("session_id")))
         if pc.any(absent).as_py():
             first = pc.filter(listed, absent).to_pylist()[:5]
@@ -212,7 +212,7 @@ def open_dataset(path: str | os.PathLike[str]) -> Dataset:
         raise DatasetError(f"{root}: not a phri-data dataset (no {MANIFEST_NAME})")
     manifest = read_manifest(root)
     if manifest.legacy:  # the file table's session rows are checked when read
-        ids = pa.array(manifest.sessions, pa.string())
+        ids = manifest.session_ids
         plain = pc.match_substring_regex(ids, r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
         bad = pc.or_(pc.invert(plain), pc.match_substring(ids, ".."))
         if pc.any(bad).as_py():

@@ -180,6 +180,15 @@ class Manifest:
     """Unknown top-level keys (from a newer minor version), kept as read."""
     provenance: Any = None
     """Package versions behind the numbers (`phri_data.provenance`); None: not recorded."""
+    session_array: pa.Array | None = field(default=None, compare=False, repr=False)
+    """``sessions`` as read from the file table (vectorised checks use it; None: not read)."""
+
+    @property
+    def session_ids(self) -> pa.Array:
+        """``sessions`` as an Arrow string array."""
+        if self.session_array is not None:
+            return self.session_array
+        return pa.array(self.sessions, pa.string())
 
     @property
     def legacy(self) -> bool:
@@ -380,6 +389,7 @@ def read_manifest(dataset_dir: str | os.PathLike[str]) -> Manifest:
     version = _field(obj, "format_version", str, path)
     check_format_version(version, str(path))
     files: Mapping[str, FileEntry]
+    ids = None
     if major_of(version) == LEGACY_MAJOR:
         files = _legacy_files(_field(obj, "files", dict, path), path)
         sessions = _field(obj, "sessions", list, path)
@@ -387,10 +397,10 @@ def read_manifest(dataset_dir: str | os.PathLike[str]) -> Manifest:
         known = LEGACY_KEYS
     else:
         ref = _field(obj, "file_table", dict, path)
-        ft, sessions, problems = parse_file_table(read_file_table(root, ref))
+        ft, ids, problems = parse_file_table(read_file_table(root, ref))
         if problems:
             raise DatasetError(f"{root / str(ref['path'])}: {problems[0]}")
-        files = ft
+        files, sessions = ft, ids.to_pylist()
         for key, count in (("session_count", len(sessions)), ("file_count", len(ft))):
             if _field(obj, key, int, path) != count:
                 raise DatasetError(
@@ -411,6 +421,7 @@ def read_manifest(dataset_dir: str | os.PathLike[str]) -> Manifest:
         files=files,
         extra={k: v for k, v in obj.items() if k not in known},
         provenance=provenance,
+        session_array=ids,
     )
 
 
@@ -454,8 +465,8 @@ def parquet_file_table(data: bytes, where: Path) -> pa.Table:
     return table
 
 
-def parse_file_table(table: pa.Table) -> tuple[FileTable, tuple[str, ...], list[str]]:
-    """The valid files and sessions of a file table, and one problem per invalid row (row
+def parse_file_table(table: pa.Table) -> tuple[FileTable, pa.Array, list[str]]:
+    """The valid files and session ids of a file table, and one problem per invalid row (row
     number, field, value: the row is left out). Vectorised (~1 s for 10^6 sessions); paths
     outside the plain pattern are checked one by one with `check_relative_path`."""
     marker = _mask(pc.is_null(table.column("path")))
@@ -477,7 +488,7 @@ def parse_file_table(table: pa.Table) -> tuple[FileTable, tuple[str, ...], list[
     files = f_part.take(f_ok) if len(f_ok) < f_part.num_rows else f_part
     ids = s_ids if len(s_ok) == len(s_ids) else s_ids.take(pa.array(s_ok))
     ft = FileTable(*(files.column(c).combine_chunks() for c in ("path", "bytes", "sha256")))
-    return ft, tuple(ids.to_pylist()), [problems[i] for i in sorted(problems)]
+    return ft, ids, [problems[i] for i in sorted(problems)]
 
 
 def _session_rows(part: pa.Table) -> tuple[np.ndarray, pa.Array, dict[int, str]]:

@@ -21,7 +21,7 @@ the stage (`Reference.occurrences`; ``PHRI_FAULT_TESTS=all``: at every one), and
 
 from __future__ import annotations
 
-import json
+import dataclasses
 import os
 import re
 import shutil
@@ -37,10 +37,12 @@ from helpers import tree_bytes
 
 from phri_data.cli.main import main
 from phri_data.datasets.integrity.checks import BACKUP_DIR, ROW_TABLES
+from phri_data.datasets.integrity.manifest_check import lenient_manifest
 from phri_data.datasets.integrity.regenerate import FINAL_STATE_COLUMNS
 from phri_data.datasets.integrity.repair import repair_dataset
 from phri_data.datasets.integrity.verify import verify_dataset
 from phri_data.faults import COMMAND_STAGES, FAULT_ENV, FAULT_LOG_ENV, STAGES, Stage
+from phri_data.store.manifest import FILE_TABLE, commit_manifest, read_manifest
 from phri_data.store.mcapfile.recovery import RECOVERY_METADATA
 from phri_data.store.mcapfile.scan import has_footer, scan_mcap
 
@@ -165,28 +167,29 @@ def _assert_repaired(root: Path, reference: Path, where: object, *, adds: bool =
     before = tree_bytes(root)
     mcaps = _mcaps(root)
     manifest_file = root / "dataset.json"
-    committed = json.loads(manifest_file.read_text())["sessions"] if manifest_file.is_file() else []
+    listed = lenient_manifest(root).manifest if manifest_file.is_file() else None
+    committed = list(listed.sessions) if listed is not None else []
     repair_dataset(root)
     report = verify_dataset(root)
     assert report.ok, (where, [str(p) for p in report.problems])
-    manifest = json.loads((root / "dataset.json").read_text())
+    manifest = read_manifest(root)
     complete = sorted(
         _sid(rel)
         for rel in _mcaps(root)
         if not _TMP.search(rel) and has_footer(root / rel) and not _recovered(root / rel)
     )
     if adds:
-        assert sorted(manifest["sessions"]) == complete, where
+        assert sorted(manifest.sessions) == complete, where
     else:  # imported sessions cannot be regenerated: repair does not add them
-        assert set(manifest["sessions"]) <= set(complete), where
-    for sid in manifest["sessions"]:
+        assert set(manifest.sessions) <= set(complete), where
+    for sid in manifest.sessions:
         expected = (reference / "sessions" / f"{sid}.mcap").read_bytes()
         assert (root / "sessions" / f"{sid}.mcap").read_bytes() == expected, (where, sid)
     _assert_kept(root, before, where)
     _assert_messages_kept(root, mcaps, where)
     for rel in ROW_TABLES.values():
         mine, theirs = _rows(root / rel), _rows(reference / rel)
-        for sid in manifest["sessions"]:
+        for sid in manifest.sessions:
             skip = FINAL_STATE_COLUMNS if sid not in committed and "sessions" in rel else ()
             got = [{k: v for k, v in r.items() if k not in skip} for r in mine.get(sid, [])]
             want = [{k: v for k, v in r.items() if k not in skip} for r in theirs.get(sid, [])]
@@ -243,9 +246,7 @@ def damaged(tmp_path_factory: pytest.TempPathFactory, record_ref: Reference) -> 
     chunks = [p for s, p in record_ref.trace if s == Stage.MCAP_CHUNK]
     second = chunks.index(chunks[-1]) + 2  # the second session's second chunk
     _killed(Stage.MCAP_CHUNK, second, *RECORD, "--out", out)
-    manifest = json.loads((out / "dataset.json").read_text())
-    manifest.update(sessions=[], files={})
-    (out / "dataset.json").write_text(json.dumps(manifest, sort_keys=True, indent=2) + "\n")
+    commit_manifest(out, dataclasses.replace(read_manifest(out), sessions=(), files={}))
     (out / "tables" / "corrections.parquet").unlink()
     (out / "tables" / "plans.parquet.tmp-4242").write_bytes(b"PAR1 half-written")
     return out
@@ -330,9 +331,9 @@ def test_repair_killed_at(
 
 
 def _listed(root: Path) -> dict[str, bytes]:
-    """dataset.json and every file it lists."""
-    manifest = json.loads((root / "dataset.json").read_text())
-    return {rel: (root / rel).read_bytes() for rel in ["dataset.json", *manifest["files"]]}
+    """dataset.json, the file table and every file they list."""
+    files = read_manifest(root).files
+    return {rel: (root / rel).read_bytes() for rel in ["dataset.json", FILE_TABLE, *files]}
 
 
 def _check_output(

@@ -83,7 +83,7 @@ def check_sessions_table(table: pa.Table, manifest: Manifest, where: Path) -> No
     if missing:
         raise DatasetError(f"{where}: missing columns {missing}")
     ids = table.column("session_id").combine_chunks()
-    listed = pa.array(manifest.sessions, pa.string())
+    listed = manifest.session_ids
     if len(ids) == len(listed) and ids.type == listed.type and ids.equals(listed):
         _check_finite(table, where)  # the writers' case: one row per session, in order
         return

@@ -129,7 +129,8 @@ def _file_table(
             f"{rel}: {len(data)} bytes and a sha256 that differ from file_table "
             f"({size!r:.20} bytes): an interrupted write or a changed file"
         )
-    ft, sessions, bad = parse_file_table(table)
+    ft, ids, bad = parse_file_table(table)
+    sessions = ids.to_pylist()
     problems += [f"{rel}: {p}" for p in bad]
     for key, count in (("session_count", len(sessions)), ("file_count", len(ft))):
         if obj.get(key) != count:
