@@ -20,10 +20,12 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from importlib.metadata import EntryPoint, entry_points
-from typing import Generic, TypeVar, cast
+from typing import TYPE_CHECKING, Generic, TypeVar, cast
 
 from phri_data.errors import RegistryError
+
+if TYPE_CHECKING:
+    from importlib.metadata import EntryPoint
 
 T = TypeVar("T")
 
@@ -112,6 +114,8 @@ class Registry(Generic[T]):
         if self._entry_points_read or self._entry_point_group is None:
             return
         self._entry_points_read = True
+        from importlib.metadata import entry_points  # ~20 ms: only when names are needed
+
         for ep in entry_points(group=self._entry_point_group):
             if ep.name not in self._slots:
                 self._slots[ep.name] = _Slot(ep, None, None)
@@ -119,7 +123,7 @@ class Registry(Generic[T]):
 
 def _load(source: str | EntryPoint) -> object:
     """Import what ``"module:attribute"`` (or an entry point) names."""
-    if isinstance(source, EntryPoint):
+    if not isinstance(source, str):
         return source.load()
     module, attribute = source.split(":")
     return getattr(importlib.import_module(module), attribute)

@@ -30,7 +30,8 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
-    rich_markup_mode=None,
+    rich_markup_mode=None,  # plain click help: typer's rich formatter imports rich, pygments
+    context_settings={"max_content_width": 120},  # examples on one line where the terminal is
 )
 app.command("record", help=record_cmd.HELP)(record_cmd.record)
 app.command("list", help=list_cmd.HELP)(list_cmd.list_plugins)

@@ -19,14 +19,15 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 from phri_data.errors import TaskError
-from phri_data.robot.kinematics import ArmKinematics
+
+if TYPE_CHECKING:
+    from phri_data.robot.kinematics import ArmKinematics
 
 Array = NDArray[np.float64]
 TaskKind = Literal["objective", "collaborative", "sequential"]
@@ -217,6 +218,8 @@ def ee_pose_tuple(
     kinematics: ArmKinematics, q: tuple[float, ...]
 ) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
     """EE position (m) and quaternion (xyzw) in world of configuration q, as tuples."""
+    from scipy.spatial.transform import Rotation  # here: `Scene` users need no scipy
+
     pos, rot = kinematics.ee_pose(np.asarray(q, dtype=np.float64))
     quat = Rotation.from_matrix(rot).as_quat()
     return (

@@ -33,17 +33,23 @@ from typing import TYPE_CHECKING, Final
 import numpy as np
 import rerun as rr
 
-from phri_data.errors import PhriDataError, ViewerError
+from phri_data.errors import ViewerError
 from phri_data.store.mcapfile.recovery import RecoveryReport, recover_mcap
 from phri_data.store.mcapfile.scan import has_footer, scan_mcap
 from phri_data.viz import layers
 from phri_data.viz.blueprint import default_blueprint
 from phri_data.viz.evaluation import evaluation_thetas
+from phri_data.viz.scene import task_scene
 from phri_data.viz.streams import VIEW_TOPICS, SessionStreams, decode_streams
 from phri_data.viz.timeline import send_mcap
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from phri_data.tasks.base import Scene
+
+    SceneSource = Callable[[str], Scene | None]
+    """Task name -> its scene (None: no scene): `task_scene` or a `SceneWorker`'s."""
 
 APPLICATION_ID: Final = "phri-data"
 
@@ -88,9 +94,14 @@ class RrdResult:
     """`describe_recovery` of a damaged input, None for an intact one."""
 
 
-def build_rrd(mcap_path: Path, target: Target, evaluation_dir: Path | None = None) -> RrdResult:
+def build_rrd(
+    mcap_path: Path,
+    target: Target,
+    evaluation_dir: Path | None = None,
+    scenes: SceneSource = task_scene,
+) -> RrdResult:
     """Send the recording of ``mcap_path`` to ``target`` (an .rrd path or a `NativeViewer`;
-    see module docstring).
+    see module docstring), the task scene from ``scenes`` (`phri_data.viz.scene`).
 
     Raises ViewerError (or another PhriDataError) for a file that is not an MCAP, holds no
     readable message, or an evaluation without this session.
@@ -99,7 +110,7 @@ def build_rrd(mcap_path: Path, target: Target, evaluation_dir: Path | None = Non
     with tempfile.TemporaryDirectory(prefix="phri-view-") as tmp:
         try:
             loaded = send_session(rec, mcap_path, Path(tmp), evaluation_dir)
-            _send_layers(rec, loaded.streams, loaded.series, loaded.recovery)
+            _send_layers(rec, loaded.streams, loaded.series, loaded.recovery, scenes)
         finally:
             rec.flush(timeout_sec=120.0)
             rec.disconnect()
@@ -201,38 +212,32 @@ def _send_layers(
     streams: SessionStreams,
     series: list[layers.ThetaSeries],
     recovery: str | None,
+    scenes: SceneSource,
 ) -> None:
     features = streams.feature_names
     rec.send_blueprint(default_blueprint(features, layers.force_source(streams)))
-    send_session_layers(rec, streams, series)
+    send_session_layers(rec, streams, series, scenes)
     labels = tuple(s.label for s in series)
     layers.send_info(rec, info_markdown(streams, labels, recovery))
 
 
 def send_session_layers(
-    rec: rr.RecordingStream, streams: SessionStreams, series: list[layers.ThetaSeries]
+    rec: rr.RecordingStream,
+    streams: SessionStreams,
+    series: list[layers.ThetaSeries],
+    scenes: SceneSource = task_scene,
 ) -> None:
-    """Every layer of one session but the layout and the info panel, at the streams' times."""
+    """Every layer of one session but the layout and the info panel, at the streams' times;
+    the task scene from ``scenes`` (task name -> scene, e.g. a `SceneWorker`'s)."""
     features = streams.feature_names
     layers.send_force(rec, streams)
     layers.send_hand(rec, streams)
     layers.send_plans(rec, streams)
-    scene = _scene(streams.facts.get("task", ""))
+    scene = scenes(streams.facts.get("task", ""))
     if scene is not None:
         layers.send_scene(rec, scene)
     layers.send_thetas(rec, features, series, streams.theta_star, streams.t_range_ns)
     layers.send_events(rec, streams.events)
-
-
-def _scene(task_name: str) -> Scene | None:
-    from phri_data.robot.kinematics import ArmKinematics
-    from phri_data.tasks import TASKS
-
-    try:
-        task = TASKS.get(task_name)
-    except PhriDataError:
-        return None
-    return task.scene(ArmKinematics())
 
 
 def info_markdown(streams: SessionStreams, learners: tuple[str, ...], recovery: str | None) -> str:

@@ -137,16 +137,19 @@ def view(
     """Build the recording of the session at ``path``: to ``save``, else streamed to
     ``stream_to``, else to ``scratch/recording.rrd`` (a `private_folder`; one of the three
     is required)."""
-    from phri_data.viz.recording import build_rrd
+    from phri_data.viz.scene import SceneWorker
 
     source = resolve_source(path, session_id)
     target = _target(evaluation, save, scratch, stream_to)
-    if not isinstance(target, Path):
-        return build_rrd(source.mcap_path, target, evaluation), source
-    from phri_data.store.atomic import atomic_path
+    with SceneWorker(source.mcap_path) as worker:  # before importing rerun-sdk: in parallel
+        from phri_data.viz.recording import build_rrd
 
-    with atomic_path(target, make_parents=True) as tmp:
-        result = build_rrd(source.mcap_path, tmp, evaluation)
+        if not isinstance(target, Path):
+            return build_rrd(source.mcap_path, target, evaluation, worker.scene), source
+        from phri_data.store.atomic import atomic_path
+
+        with atomic_path(target, make_parents=True) as tmp:
+            result = build_rrd(source.mcap_path, tmp, evaluation, worker.scene)
     return dataclasses.replace(result, rrd_path=target), source
 
 
