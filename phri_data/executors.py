@@ -6,10 +6,15 @@ One Protocol (`Executor`), one registry (`EXECUTORS`, entry-point group
 * ``process`` (the default): in-process for ``jobs = 1``, else a spawned local process pool of
   ``jobs`` workers, each with one BLAS thread.
 * ``ray``: the same tasks as Ray remote functions (``pip install "phri-data[ray]"``). It joins
-  the cluster at ``RAY_ADDRESS`` when that is set, and otherwise starts a local Ray with
-  ``jobs`` CPUs (dashboard off; Ray itself listens on the node's address, never loopback,
-  behind its token authentication), which it shuts down when done. Workers must see the same
-  filesystem as the caller (the output folder): a cluster needs shared storage.
+  the cluster at ``RAY_ADDRESS`` (``HOST:PORT`` of a head started by ``ray start --head``, or
+  ``auto``) when that is set, one task per CPU on every node, and otherwise starts a private
+  local Ray with ``jobs`` CPUs (dashboard off; Ray itself listens on the node's address, never
+  loopback, behind its token authentication), which it shuts down when done. A ``HOST:PORT``
+  that nothing listens on is a one-line error at once (Ray itself retries for minutes). Tasks
+  read their sessions from the dataset and write their MCAPs (record, import) under the output
+  folder themselves, returning only table rows and hashes to the caller, so every node must see
+  those folders at the caller's paths: on one machine it does; a cluster of several hosts needs
+  them on a shared filesystem (NFS, a cluster file system) mounted at the same path.
 
 Both yield results in submission order, whatever order the tasks finish in, so every output
 built from them is byte-identical across executors and ``jobs``. A task function must be a
@@ -18,8 +23,11 @@ module-level function and its argument and result picklable (the transport, neve
 
 from __future__ import annotations
 
+import itertools
 import multiprocessing
 import os
+import socket
+from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
@@ -97,23 +105,35 @@ class ProcessExecutor:
 
 
 class RayExecutor:
-    """Ray remote tasks, one CPU each, at most ``jobs`` in flight on a local Ray."""
+    """Ray remote tasks, one CPU each: on a private local Ray of ``jobs`` CPUs, or on the
+    cluster at ``RAY_ADDRESS`` (all its CPUs; ``jobs`` then only sizes the submission window).
+
+    At most `WINDOW_PER_CPU` tasks per CPU are submitted ahead of the oldest unfinished one,
+    so the driver holds a bounded number of task specs and results for any number of items,
+    and every CPU still has its next task queued when it finishes one."""
+
+    WINDOW_PER_CPU = 4
 
     def __init__(self, jobs: int) -> None:
         self.jobs = jobs
         _import_ray()
+        self.address = os.environ.get("RAY_ADDRESS", "").strip() or None
+        if self.address:
+            check_ray_address(self.address)
 
     def map_ordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[R]:
         ray = _import_ray()
         started = False
         if not ray.is_initialized():
-            address = os.environ.get("RAY_ADDRESS") or None
-            where = f"the Ray cluster at RAY_ADDRESS={address}" if address else "a local Ray"
+            where = (
+                f"the Ray cluster at RAY_ADDRESS={self.address}" if self.address else "a local Ray"
+            )
             try:
                 with single_threaded_blas():
                     ray.init(
-                        address=address,
-                        num_cpus=None if address else self.jobs,
+                        # "local": never a cluster that some `ray start` left on this machine
+                        address=self.address or "local",
+                        num_cpus=None if self.address else self.jobs,
                         include_dashboard=False,
                         log_to_driver=False,
                         configure_logging=False,
@@ -124,19 +144,56 @@ class RayExecutor:
                 raise ConfigError(f"--executor ray: cannot start or join {where}: {first}") from err
             started = True
         try:
-            task = ray.remote(num_cpus=1)(fn)
-            refs: list[Any] = [task.remote(item) for item in items]
-            done = 0
+            cpus = int(ray.cluster_resources().get("CPU", 1))
+            window = self.WINDOW_PER_CPU * max(self.jobs, cpus, 1)
+            # SPREAD: each node gets its share even when the caller is slower than the
+            # cluster (Ray's default packs the caller's own node while it is idle)
+            task = ray.remote(num_cpus=1, scheduling_strategy="SPREAD")(fn)
+            pending: deque[Any] = deque()
+            queued = iter(items)
             try:
-                for ref in refs:
-                    yield ray.get(ref)
-                    done += 1
+                for item in itertools.islice(queued, window):
+                    pending.append(task.remote(item))
+                while pending:
+                    result = ray.get(pending.popleft())
+                    for item in itertools.islice(queued, 1):
+                        pending.append(task.remote(item))
+                    yield result
             finally:
-                for ref in refs[done:]:
+                for ref in pending:
                     ray.cancel(ref, force=True)
         finally:
             if started:
                 ray.shutdown()
+
+
+PROBE_TIMEOUT_S = 5.0
+"""How long `check_ray_address` waits for a TCP connection to a cluster's head."""
+
+
+def check_ray_address(address: str, timeout_s: float = PROBE_TIMEOUT_S) -> None:
+    """A ``HOST:PORT`` (or ``ray://HOST:PORT``) Ray address must accept a TCP connection within
+    `timeout_s` s; ``auto`` and ``local`` are left to Ray. Raises a one-line `ConfigError`
+    naming the address: ``ray.init`` would otherwise retry an unreachable head for ~13 min
+    (20 tries of 40 s, Ray 2.61)."""
+    if address in ("auto", "local"):
+        return
+    hostport = address.removeprefix("ray://")
+    host, sep, port_text = hostport.rpartition(":")
+    host = host.strip("[]")  # [IPv6]:port
+    if not sep or not host or not port_text.isdigit() or not 0 < int(port_text) < 65536:
+        raise ConfigError(
+            f"--executor ray: RAY_ADDRESS={address!r} is not HOST:PORT (e.g. 10.0.0.5:6379), "
+            "auto or local"
+        )
+    try:
+        with socket.create_connection((host, int(port_text)), timeout=timeout_s):
+            pass
+    except OSError as err:
+        why = err.strerror or type(err).__name__
+        raise ConfigError(
+            f"--executor ray: cannot reach the Ray cluster at RAY_ADDRESS={address}: {why}"
+        ) from None
 
 
 def _import_ray() -> Any:

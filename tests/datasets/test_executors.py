@@ -1,15 +1,13 @@
 """Executors: the same per-session tasks on a local process pool and on a real local Ray
-cluster give byte-identical datasets and evaluations."""
+cluster give byte-identical datasets and evaluations; a RAY_ADDRESS nothing listens on is a
+one-line error at once. Joining a running cluster of two nodes: tests/e2e/test_ray_nodes.py."""
 
 from __future__ import annotations
 
 import json
-import os
-import shutil
+import re
 import socket
-import subprocess
-import sys
-import tempfile
+import time
 from pathlib import Path
 
 import pytest
@@ -95,59 +93,50 @@ def test_ray_import_equals_process_bytes(tmp_path: Path, shared_datasets: Path) 
     assert trees["ray"] == trees["process"]
 
 
-CONFIG_SHORT = RecordConfig(
-    task="cup", learner="none", human="rational", sessions=2, seed=1, duration_s=1.0
-)
-
-
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
 
 
-@pytest.mark.slow
-def test_ray_joins_the_cluster_at_ray_address(tmp_path: Path) -> None:
-    """`phri record --executor ray` joins a running cluster (`ray start --head`) through
-    RAY_ADDRESS instead of starting its own (the head logs a driver with the command's pid),
-    and the dataset equals the process executor's. A fresh process: Ray caches its
-    authentication mode per process."""
+@pytest.mark.parametrize(
+    ("address", "message"),
+    [
+        ("nonsense", "RAY_ADDRESS='nonsense' is not HOST:PORT"),
+        ("10.0.0.5:99999", "is not HOST:PORT"),
+        ("ray://:6379", "is not HOST:PORT"),
+        ("127.0.0.1:{port}", "cannot reach the Ray cluster at RAY_ADDRESS=127.0.0.1:{port}"),
+    ],
+)
+def test_ray_address_nothing_listens_on_is_a_config_error_at_once(
+    address: str, message: str
+) -> None:
+    from phri_data.executors import check_ray_address
+
+    port = _free_port()  # closed again: nothing listens on it
+    address, message = address.format(port=port), message.format(port=port)
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        check_ray_address(address, timeout_s=2.0)
+    check_ray_address("auto")  # left to Ray
+    check_ray_address("local")
+
+
+def test_record_on_an_unreachable_ray_address_is_one_line_and_writes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     pytest.importorskip("ray")
-    ray_cli = Path(sys.executable).with_name("ray")
-    port = _free_port()
-    temp = Path(tempfile.mkdtemp(prefix="ray", dir="/tmp"))  # short: Ray's socket paths
-    env = {**os.environ, "RAY_AUTH_MODE": "disabled", "RERUN_ANALYTICS": "0"}
-    start = [str(ray_cli), "start", "--head", "--port", str(port), "--num-cpus", "2"]
-    start += ["--include-dashboard", "false", "--disable-usage-stats", "--temp-dir", str(temp)]
-    subprocess.run(start, env=env, check=True, capture_output=True, timeout=120)
-    args = ["record", "--task", "cup", "--learner", "none", "--sessions", "2", "--seed", "1"]
-    args += ["--duration", "1", "--quiet", "--jobs", "2"]
-    try:
-        proc = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "phri_data.cli.main",
-                *args,
-                "--executor",
-                "ray",
-                "--out",
-                str(tmp_path / "ray" / "ds"),
-            ],
-            env={**env, "RAY_ADDRESS": f"127.0.0.1:{port}"},
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        _, err = proc.communicate(timeout=300)
-        assert proc.returncode == 0, err
-        logs = temp / "session_latest" / "logs"
-        assert list(logs.glob(f"python-core-driver-*_{proc.pid}.log")), "it did not join"
-    finally:
-        subprocess.run([str(ray_cli), "stop", "--force"], env=env, capture_output=True, timeout=120)
-        shutil.rmtree(temp, ignore_errors=True)
-    record_dataset([CONFIG_SHORT], tmp_path / "process" / "ds", jobs=1, executor="process")
-    assert _tree(tmp_path / "ray" / "ds") == _tree(tmp_path / "process" / "ds")
+    from phri_data.cli.main import main
+
+    address = f"127.0.0.1:{_free_port()}"
+    monkeypatch.setenv("RAY_ADDRESS", address)
+    out = tmp_path / "out"
+    capsys.readouterr()
+    started = time.monotonic()
+    code = main(["record", "--task", "cup", "--executor", "ray", "--quiet", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and f"RAY_ADDRESS={address}" in err, err
+    assert time.monotonic() - started < 30  # Ray alone would retry for ~13 min
+    assert not out.exists()
 
 
 @pytest.mark.parametrize("command", ["record", "evaluate", "import"])

@@ -1,0 +1,168 @@
+"""Ray across nodes: efficiency of `--executor ray` on 2 nodes against 1 (record, evaluate).
+
+Starts a 1-node Ray cluster (`ray start --head --num-cpus 1`) on this machine and, through
+RAY_ADDRESS, records ``--sessions`` (default 100) `cup`/`none` sessions of ``--duration`` s
+(default 2), then evaluates that dataset in closed loop with learner `none` (every session
+re-simulated); stops it; then the same record, and the evaluation of the same dataset, on a
+2-node cluster (that head plus `ray start --address HEAD --num-cpus 1`). Each time is the
+whole `record_dataset` / `evaluate` call (joining the cluster, the workers' start-up and
+imports, writing the outputs), not the cluster's start. Efficiency = t1 / (2 · t2): 1.0 is a
+perfect 2× speed-up. The record's caller commits each session (tables and manifest rewritten)
+while the workers run, sharing 2 cores with the two workers, so the record scales worse than
+the evaluation, whose caller only collects metrics. Outputs are checked byte-identical between
+the clusters. Target >= 0.7 for both. Each node has a private temp dir; only the processes
+naming those are stopped, even on failure (never `ray stop`, which would stop every Ray on the
+machine). Always exits 0; run it on an otherwise idle machine.
+
+    python benchmarks/ray_nodes.py [--sessions 100] [--duration 2]
+"""
+
+from __future__ import annotations
+
+import os
+
+# One BLAS thread, as under the `phri` CLI (set before numpy loads; an explicit setting wins).
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+os.environ["RAY_AUTH_MODE"] = "disabled"  # throwaway clusters of this machine's own
+os.environ.pop("RAY_ADDRESS", None)
+
+import argparse  # noqa: E402
+import shutil  # noqa: E402
+import signal  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from collections.abc import Iterator  # noqa: E402
+from contextlib import contextmanager, suppress  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from phri_data.evaluators.evaluate import evaluate  # noqa: E402
+from phri_data.recorders.config import RecordConfig  # noqa: E402
+from phri_data.recorders.record import record_dataset  # noqa: E402
+
+TARGET_EFFICIENCY = 0.7
+RAY = str(Path(sys.executable).with_name("ray"))
+
+
+def _tree(root: Path) -> dict[str, bytes]:
+    return {
+        p.relative_to(root).as_posix(): p.read_bytes()
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
+
+
+def _pids_naming(folders: list[Path]) -> set[int]:
+    """Pids whose command line names one of `folders`, and their descendants (/proc)."""
+    needles = [str(f).encode() for f in folders]
+    children: dict[int, list[int]] = {}
+    todo = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit() or int(entry.name) == os.getpid():
+            continue
+        try:
+            cmdline = (entry / "cmdline").read_bytes()
+            ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, ValueError, IndexError):
+            continue
+        children.setdefault(ppid, []).append(int(entry.name))
+        if any(n in cmdline for n in needles):
+            todo.append(int(entry.name))
+    out: set[int] = set()
+    while todo:
+        pid = todo.pop()
+        if pid not in out:
+            out.add(pid)
+            todo.extend(children.get(pid, []))
+    return out
+
+
+def _kill(pids: set[int]) -> None:
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        for pid in pids:
+            with suppress(ProcessLookupError):
+                os.kill(pid, sig)
+        deadline = time.monotonic() + 5
+        while time.monotonic() < deadline and any(Path(f"/proc/{p}").exists() for p in pids):
+            time.sleep(0.1)
+
+
+@contextmanager
+def cluster(nodes: int) -> Iterator[str]:
+    """`nodes` Ray nodes of 1 CPU each on this machine; yields the head's address."""
+    temps: list[Path] = []
+    address = ""
+    try:
+        for _ in range(nodes):
+            temps.append(Path(tempfile.mkdtemp(prefix="ray", dir="/tmp")))  # short socket paths
+            cmd = [RAY, "start", "--num-cpus", "1", "--temp-dir", str(temps[-1])]
+            cmd += ["--object-store-memory", str(100 * 2**20), "--disable-usage-stats"]
+            if address:
+                cmd += ["--address", address]
+            else:
+                cmd += ["--head", "--port", "0", "--include-dashboard", "false"]
+            done = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
+            if done.returncode != 0:
+                raise RuntimeError(f"ray start failed: {done.stderr.strip()[-500:]}")
+            if not address:
+                address = (temps[0] / "ray_current_cluster").read_text().split()[0]
+        yield address
+    finally:
+        _kill(_pids_naming(temps))
+        for temp in temps:
+            shutil.rmtree(temp, ignore_errors=True)
+
+
+def _timed_runs(
+    config: RecordConfig, root: Path, address: str, evaluated: Path
+) -> tuple[float, float]:
+    """Seconds of the record into ``root/ds`` and of the closed-loop evaluation of the dataset
+    `evaluated` into ``root/ev``, on the cluster at `address`."""
+    os.environ["RAY_ADDRESS"] = address
+    try:
+        start = time.perf_counter()
+        record_dataset([config], root / "ds", jobs=2, executor="ray", name="ray-nodes")
+        recorded = time.perf_counter()
+        evaluate(evaluated, ["none"], "closed-loop", root / "ev", jobs=2, executor="ray")
+        return recorded - start, time.perf_counter() - recorded
+    finally:
+        os.environ.pop("RAY_ADDRESS", None)
+
+
+def run(sessions: int, duration: float) -> None:
+    config = RecordConfig(
+        task="cup", learner="none", human="rational", sessions=sessions, seed=0, duration_s=duration
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        one, two = Path(tmp) / "n1", Path(tmp) / "n2"
+        with cluster(1) as address:
+            rec1, ev1 = _timed_runs(config, one, address, one / "ds")
+        with cluster(2) as address:
+            rec2, ev2 = _timed_runs(config, two, address, one / "ds")
+        same = _tree(one / "ds") == _tree(two / "ds")
+        ev_one, ev_two = _tree(one / "ev"), _tree(two / "ev")
+        same = same and ev_one.keys() == ev_two.keys()
+        for rel, data in ev_one.items():  # of the same dataset; they may name their folder
+            same = same and data.replace(b"/n1/ev", b"/n2/ev") == ev_two[rel]
+    eff_rec, eff_ev = rec1 / (2 * rec2), ev1 / (2 * ev2)
+    print(f"{sessions} sessions x {duration:g} s (cup/none), cores: {os.cpu_count()}")
+    print(f"record    1 node  x 1 CPU   {rec1:7.1f} s   ({sessions / rec1:5.1f} sessions/s)")
+    print(f"record    2 nodes x 1 CPU   {rec2:7.1f} s   ({sessions / rec2:5.1f} sessions/s)")
+    print(f"evaluate  1 node  x 1 CPU   {ev1:7.1f} s   ({sessions / ev1:5.1f} sessions/s)")
+    print(f"evaluate  2 nodes x 1 CPU   {ev2:7.1f} s   ({sessions / ev2:5.1f} sessions/s)")
+    print(f"outputs byte-identical: {same}")
+    ok = min(eff_rec, eff_ev) >= TARGET_EFFICIENCY and same
+    print(
+        f"efficiency 2 nodes vs 1 = t1 / (2 t2): record {eff_rec:.2f}, closed-loop evaluate "
+        f"{eff_ev:.2f} (target >= {TARGET_EFFICIENCY} each: {'PASS' if ok else 'FAIL'})"
+    )
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sessions", type=int, default=100)
+    parser.add_argument("--duration", type=float, default=2.0)
+    a = parser.parse_args()
+    run(a.sessions, a.duration)
