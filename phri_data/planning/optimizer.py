@@ -3,7 +3,9 @@
 The start and goal waypoints are fixed; the W−2 interior waypoints (URDF joint angles, rad) are
 the variables, bounded by the joint limits of `ArmKinematics.lower_rad/upper_rad`. The solver is
 scipy's L-BFGS-B with the task's analytic gradient (``gradient="analytic"``) or scipy's 2-point
-finite differences of the same objective (``gradient="finite-difference"``, for benchmarks).
+finite differences of the same objective (``gradient="finite-difference"``, for benchmarks);
+the analytic runs go through `phri_data.planning.lbfgsb.run_lbfgsb`, scipy's L-BFGS-B routine
+without `scipy.optimize.minimize`'s per-call overhead (the same numbers, bit for bit).
 The initial guess is the straight line in joint space, or a given warm start. Everything is
 deterministic: the same inputs give bit-identical plans.
 
@@ -50,6 +52,7 @@ from scipy.linalg import cholesky, solve_triangular
 from scipy.optimize import Bounds, minimize
 
 from phri_data.errors import PlanningError, TaskError
+from phri_data.planning.lbfgsb import run_lbfgsb
 from phri_data.robot.description import N_JOINTS
 from phri_data.robot.kinematics import ArmKinematics
 from phri_data.tasks.base import TABLE_HEIGHT_WORLD_M, Task
@@ -386,21 +389,19 @@ class _Run:
         # maxfun bounds line-search churn at the kinks of the exact features; scipy counts
         # the n + 1 calls of each finite-difference gradient as evaluations too.
         per_gradient = 1 if self.opt.gradient == "analytic" else x.size + 1
-        options = {
-            "maxiter": max_iter,
-            "maxfun": 2 * max_iter * per_gradient,
-            "ftol": self.opt.ftol,
-        }
-        if self.opt.gradient == "analytic":
-            res = minimize(fun, x, jac=True, method="L-BFGS-B", bounds=bounds, options=options)
-        else:
+        maxfun = 2 * max_iter * per_gradient
+        if self.opt.gradient == "analytic":  # `minimize`'s numbers without its overhead
+            run = run_lbfgsb(fun, x, bounds, maxiter=max_iter, maxfun=maxfun, ftol=self.opt.ftol)
+            self.n_evaluations += run.nfev
+            self.n_iterations += run.nit
+            self.message = run.message
+            return run.x
 
-            def value(y: Array) -> float:
-                return fun(y)[0]
+        def value(y: Array) -> float:
+            return fun(y)[0]
 
-            res = minimize(
-                value, x, jac="2-point", method="L-BFGS-B", bounds=bounds, options=options
-            )
+        options = {"maxiter": max_iter, "maxfun": maxfun, "ftol": self.opt.ftol}
+        res = minimize(value, x, jac="2-point", method="L-BFGS-B", bounds=bounds, options=options)
         self.n_evaluations += int(res.nfev)
         self.n_iterations += int(res.nit)
         self.message = str(res.message)
