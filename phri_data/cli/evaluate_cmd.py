@@ -22,6 +22,8 @@ Example:
 
   phri evaluate runs/cup --learners map,none --mode closed-loop --out runs/cup-eval --jobs 2
 
+  RAY_ADDRESS=10.0.0.5:6379 phri evaluate /shared/cup --mode closed-loop --executor ray --out /shared/cup-eval
+
   phri import iact-corl2017 ../shared/datasets/iact_corl2017 --out runs/corl2017
 
   phri evaluate runs/corl2017 --learners map --mode replay --out runs/corl2017-eval

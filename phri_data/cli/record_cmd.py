@@ -30,6 +30,8 @@ Example:
   phri record --task reach --learner gp-q --episodes 10 --sessions 5 --out runs/reach-curve
 
   phri record --task tabletop --learner mcts --learner-param feedback_probability=1 --out runs/tt
+
+  RAY_ADDRESS=10.0.0.5:6379 phri record --task cup --sessions 1000 --executor ray --out /shared/cup
 """
 
 
