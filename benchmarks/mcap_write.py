@@ -35,8 +35,8 @@ the comparison is fair. Rates are payload MB (10^6 bytes of message data) per se
 time, best of ``--repeats`` interleaved runs. ``SessionMcapWriter`` encodes the StepBlocks
 inside its timed run; the peers get the encoded bytes for free.
 
-Printed: MB/s of each, the project's writer at its own default level (information only), the
-ratios project / fastest peer (target >= 1.0) and project / tofile (target >= 0.25), and as
+Printed: MB/s of each, the ratios project / fastest peer at the common level (target >= 1.0)
+and project at its own default level (what `phri record` writes) / tofile (target >= 0.25), and as
 the LAST line both ratios with PASS/FAIL. Exits 0, or 1 where a file does not read back
 with the same messages.
 
@@ -344,15 +344,19 @@ def main() -> None:
     peers = ("mcap (Python)", "foxglove-sdk")
     fastest = min(peers, key=lambda n: best[n])
     r_peer = best[fastest] / best["SessionMcapWriter"]
-    r_raw = best["numpy.tofile"] / best["SessionMcapWriter"]
-    print(f"  project / fastest peer ({fastest}): {r_peer:.3f} (target >= {TARGET_PEER})")
-    print(f"  project / numpy.tofile: {r_raw:.3f} (target >= {TARGET_TOFILE})")
-    own = best["numpy.tofile"] / best[f"SessionMcapWriter@{ZSTD_LEVEL}"]
-    print(f"  (information: at its default zstd {ZSTD_LEVEL}, project / numpy.tofile {own:.3f})")
+    r_raw = best["numpy.tofile"] / best[f"SessionMcapWriter@{ZSTD_LEVEL}"]
+    print(
+        f"  project / fastest peer ({fastest}), zstd {args.level}: {r_peer:.3f}"
+        f" (target >= {TARGET_PEER})"
+    )
+    print(
+        f"  project at its own zstd {ZSTD_LEVEL} / numpy.tofile: {r_raw:.3f}"
+        f" (target >= {TARGET_TOFILE})"
+    )
     ok = r_peer >= TARGET_PEER and r_raw >= TARGET_TOFILE
     print(
-        f"ratio vs fastest peer {r_peer:.3f} (>= {TARGET_PEER}), vs tofile {r_raw:.3f}"
-        f" (>= {TARGET_TOFILE}), zstd {args.level}: {'PASS' if ok else 'FAIL'}"
+        f"ratio vs fastest peer {r_peer:.3f} (>= {TARGET_PEER}, zstd {args.level}), vs tofile"
+        f" {r_raw:.3f} (>= {TARGET_TOFILE}, zstd {ZSTD_LEVEL}): {'PASS' if ok else 'FAIL'}"
     )
 
 
