@@ -125,12 +125,14 @@ def scene_from_json(fields: Any) -> Scene | None:
 
 def main(argv: list[str]) -> int:
     """``python -m phri_data.viz.scene SESSION.mcap``: print ``{"task": ..., "scene": ...}``
-    (the task from the MCAP's session metadata, "" when it has none)."""
-    from phri_data.store.mcapfile.scan import scan_mcap
+    (the task from the MCAP's session metadata, read through the summary's metadata index, ""
+    when it has none; a file without a summary fails, and `SceneWorker` computes instead)."""
+    from mcap.reader import make_reader
 
     (mcap,) = argv
-    session = scan_mcap(Path(mcap), []).metadata.get("session", {})
-    task_name = str(session.get("task", ""))
+    with open(mcap, "rb") as f:
+        found = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
+    task_name = str(found.get("session", {}).get("task", ""))
     scene = task_scene(task_name) if task_name else None
     print(json.dumps({"task": task_name, "scene": scene_to_json(scene)}))
     return 0
