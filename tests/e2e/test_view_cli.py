@@ -4,6 +4,7 @@ rerun-sdk's chunk API)."""
 
 from __future__ import annotations
 
+import json
 import os
 import socket
 import subprocess
@@ -314,6 +315,30 @@ def test_native_view_streams_to_the_viewer_and_writes_nothing(
     finally:
         os.killpg(receiver.pid, 2)
         receiver.wait(timeout=30)
+
+
+def test_view_imports_no_simulator_and_no_kinematics(dataset: Path, tmp_path: Path) -> None:
+    """`phri view --save` pays only for what it shows: no MuJoCo, no learner, and the task
+    scene's pinocchio and scipy only in its helper process (`phri_data.viz.scene`)."""
+    heavy = ("mujoco", "scipy", "pinocchio", "crocoddyl", "filterpy", "duckdb")
+    probe = (
+        "import contextlib, io, json, sys\n"
+        "from phri_data.cli.main import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    code = main(sys.argv[1:])\n"
+        f"print(json.dumps([code, sorted(m for m in {heavy!r} if m in sys.modules)]))\n"
+    )
+    rrd = tmp_path / "lean.rrd"
+    res = subprocess.run(
+        [sys.executable, "-c", probe, "view", str(_mcap(dataset)), "--save", str(rrd)],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "RERUN_ANALYTICS": "0"},
+        timeout=300,
+        check=True,
+    )
+    assert json.loads(res.stdout.strip().splitlines()[-1]) == [0, []]
+    assert ("/world/scene/goal", "Arrows3D:vectors") in rrd_columns(rrd)  # the helper's scene
 
 
 def _wait_accepting(port: int) -> None:
