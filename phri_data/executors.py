@@ -7,14 +7,15 @@ One Protocol (`Executor`), one registry (`EXECUTORS`, entry-point group
   ``jobs`` workers, each with one BLAS thread.
 * ``ray``: the same tasks as Ray remote functions (``pip install "phri-data[ray]"``). It joins
   the cluster at ``RAY_ADDRESS`` (``HOST:PORT`` of a head started by ``ray start --head``, or
-  ``auto``) when that is set, one task per CPU on every node, and otherwise starts a private
-  local Ray with ``jobs`` CPUs (dashboard off; Ray itself listens on the node's address, never
-  loopback, behind its token authentication), which it shuts down when done. A ``HOST:PORT``
-  that nothing listens on is a one-line error at once (Ray itself retries for minutes). Tasks
-  read their sessions from the dataset and write their MCAPs (record, import) under the output
-  folder themselves, returning only table rows and hashes to the caller, so every node must see
-  those folders at the caller's paths: on one machine it does; a cluster of several hosts needs
-  them on a shared filesystem (NFS, a cluster file system) mounted at the same path.
+  ``auto``) when that is set and not ``local``, one task per CPU on every node, and otherwise
+  starts a private local Ray with ``jobs`` CPUs (dashboard off; Ray itself listens on the
+  node's address, never loopback, behind its token authentication), which it shuts down when
+  done. A ``HOST:PORT`` that nothing listens on is a one-line error at once (Ray itself
+  retries for minutes). Tasks write their sessions' MCAPs and steps tables (record, import)
+  or read them (evaluate) themselves and return only rows and hashes to the caller, which
+  writes the other tables and the manifest: every node must see those folders at the caller's
+  paths. On one machine it does; a cluster of several hosts needs them on a shared filesystem
+  (NFS, a cluster file system) mounted at the same path.
 
 Both yield results in submission order, whatever order the tasks finish in, so every output
 built from them is byte-identical across executors and ``jobs``. A task function must be a
@@ -117,7 +118,8 @@ class RayExecutor:
     def __init__(self, jobs: int) -> None:
         self.jobs = jobs
         _import_ray()
-        self.address = os.environ.get("RAY_ADDRESS", "").strip() or None
+        address = os.environ.get("RAY_ADDRESS", "").strip()
+        self.address = address if address not in ("", "local") else None
         if self.address:
             check_ray_address(self.address)
 
@@ -139,7 +141,7 @@ class RayExecutor:
                         configure_logging=False,
                         runtime_env={"env_vars": {n: os.environ.get(n, "1") for n in BLAS_VARS}},
                     )
-            except (ConnectionError, RuntimeError, ValueError) as err:
+            except (ConnectionError, RuntimeError, ValueError, ray.exceptions.RpcError) as err:
                 first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
                 raise ConfigError(f"--executor ray: cannot start or join {where}: {first}") from err
             started = True
@@ -176,7 +178,7 @@ def check_ray_address(address: str, timeout_s: float = PROBE_TIMEOUT_S) -> None:
     `timeout_s` s; ``auto`` and ``local`` are left to Ray. Raises a one-line `ConfigError`
     naming the address: ``ray.init`` would otherwise retry an unreachable head for ~13 min
     (20 tries of 40 s, Ray 2.61)."""
-    if address in ("auto", "local"):
+    if address in ("auto", "local"):  # Ray's: any cluster on this machine, a new one
         return
     hostport = address.removeprefix("ray://")
     host, sep, port_text = hostport.rpartition(":")

@@ -121,6 +121,18 @@ def test_ray_address_nothing_listens_on_is_a_config_error_at_once(
     check_ray_address("local")
 
 
+def test_ray_address_local_means_a_private_local_ray(monkeypatch: pytest.MonkeyPatch) -> None:
+    pytest.importorskip("ray")
+    from phri_data.executors import RayExecutor
+
+    monkeypatch.setenv("RAY_ADDRESS", "local")
+    assert RayExecutor(2).address is None
+    address = f"127.0.0.1:{_free_port()}"
+    monkeypatch.setenv("RAY_ADDRESS", f" {address} ")
+    with pytest.raises(ConfigError, match=re.escape(f"RAY_ADDRESS={address}: ")):
+        RayExecutor(2)  # probed when made: before any output is written
+
+
 def test_record_on_an_unreachable_ray_address_is_one_line_and_writes_nothing(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
