@@ -98,9 +98,15 @@ class PathSampler:
             t, p, q = np.array([t[0], t[0] + 1.0]), np.repeat(p, 2, 0), np.repeat(q, 2, 0)
         self._t, self._p, self._q = t, p, q
         self._k = len(t)
+        self._constant = len(path) == 1
         dt = np.diff(t)
         self._inv_dt = 1.0 / dt
         self._dp = np.diff(p, axis=0)
+        # per-segment terms of `nearest_time` (start a_m, vector d_m): |d|² (floored), a·d, |a|²
+        a, d = p[:-1], self._dp
+        self._dd = np.maximum(np.einsum("md,md->m", d, d), 1e-18)
+        self._ad = np.einsum("md,md->m", a, d)
+        self._aa = np.einsum("md,md->m", a, a)
         self._seg_v = self._dp * self._inv_dt[:, None]
         rel = quat_mul(q[1:], quat_conj(q[:-1]))
         self._seg_w = quat_to_rotvec(rel) * self._inv_dt[:, None]
@@ -180,16 +186,16 @@ class PathSampler:
         """
         p = np.asarray(p_world_m, dtype=np.float64)
         n, t = p.shape[0], self._t
-        if len(self.path) == 1:
+        if self._constant:
             return np.full(n, t[0])
-        lo = int(np.clip(np.searchsorted(t, t_lo_s, side="right") - 1, 0, self._k - 2))
-        hi = int(np.clip(np.searchsorted(t, t_hi_s, side="left"), lo + 1, self._k - 1))
+        lo = min(max(int(np.searchsorted(t, t_lo_s, side="right")) - 1, 0), self._k - 2)
+        hi = min(max(int(np.searchsorted(t, t_hi_s, side="left")), lo + 1), self._k - 1)
         # squared distance to segment m: |r|² - 2u (r·d) + u² |d|², r = p - a_m, all as (N, M)
         a, d = self._p[lo:hi], self._dp[lo:hi]  # (M, 3) segment starts / vectors
-        dd = np.maximum(np.einsum("md,md->m", d, d), 1e-18)
-        rd = p @ d.T - np.einsum("md,md->m", a, d)
+        dd = self._dd[lo:hi]
+        rd = p @ d.T - self._ad[lo:hi]
         u = np.minimum(np.maximum(rd / dd, 0.0), 1.0)
-        rr = np.einsum("nd,nd->n", p, p)[:, None] - 2.0 * (p @ a.T) + np.einsum("md,md->m", a, a)
+        rr = np.einsum("nd,nd->n", p, p)[:, None] - 2.0 * (p @ a.T) + self._aa[lo:hi]
         best = np.argmin(rr - 2.0 * u * rd + u * u * dd, axis=1)
         seg = lo + best
         out: F64 = t[seg] + u[np.arange(n), best] / self._inv_dt[seg]

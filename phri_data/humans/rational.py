@@ -98,6 +98,11 @@ class RationalHuman:
         self._d6 = np.array([p.damping_N_s_m] * 3 + [p.rot_damping_Nm_s_rad] * 3)
         self._limits = np.array([p.max_force_N, p.max_torque_Nm])
         self._apow: tuple[tuple[int, float], F64] = ((0, 0.0), np.ones((0, 1)))
+        self._pick_cache: tuple[int, NDArray[np.intp], NDArray[np.intp]] = (
+            -1,
+            np.zeros(0, np.intp),
+            np.zeros(0, np.intp),
+        )
         self._sampler: PathSampler | None = None
         self._rng: np.random.Generator | None = None
         self._clear()
@@ -168,9 +173,9 @@ class RationalHuman:
             # the nearest path point is perceived every NEAREST_EVERY samples (100 Hz at the
             # 1 kHz physics rate) and interpolated in between
             win = prm.nearest_window_s
-            picks = np.unique(np.append(np.arange(0, n, NEAREST_EVERY), n - 1))
+            picks, samples = self._picks(n)
             s_pick = sampler.nearest_time(p[picks], float(s[0]) - win, float(s[-1]) + win)
-            s = np.interp(np.arange(n), picks, s_pick) if picks.size < n else s_pick
+            s = np.interp(samples, picks, s_pick) if picks.size < n else s_pick
         rows, u = sampler.lookup(s)
         p_ref, q_ref = sampler.pose_of(rows, u)
         d_ref = p_ref - p
@@ -237,6 +242,14 @@ class RationalHuman:
         return out
 
     # ------------------------------------------------------------------ internals
+    def _picks(self, n: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """The samples of an n-sample block at which the nearest path point is searched (every
+        NEAREST_EVERY-th and the last), and all n sample indices (cached per n)."""
+        if self._pick_cache[0] != n:
+            picks = np.unique(np.append(np.arange(0, n, NEAREST_EVERY), n - 1))
+            self._pick_cache = (n, picks, np.arange(n))
+        return self._pick_cache[1], self._pick_cache[2]
+
     def _require_reset(self) -> tuple[PathSampler, np.random.Generator]:
         if self._sampler is None or self._rng is None:
             raise HumanModelError(f"human {self.name!r}: call reset() before wrench()")

@@ -11,15 +11,21 @@ four complete Message records of /joint_states, /ee_pose, /human/wrench and /hum
 patched column-wise through strided views (`phri_data.schema.cdr.FixedLayout`); the /tf record
 of every ``tf_decimation``-th sample (by absolute time) is spliced in after its sample, so the
 1 kHz streams are in log_time order across channels too. A chunk is cut once it holds >= 1 MiB
-uncompressed and on every `flush`; after `flush` returns everything written is in the OS (a
-SIGKILL loses nothing before it). No wall clock anywhere: identical input, identical bytes.
+uncompressed and on every `flush`. The chunks are compressed, written, hashed and synced to disk
+by the writer's own thread (`_ChunkThread`), in order, so that this work overlaps the simulation;
+each flushed chunk is in the OS when its ``mcap-chunk`` stage is reached (a SIGKILL then loses
+nothing before it), and `close` waits for all of it. No wall clock anywhere: identical input,
+identical bytes.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
+import queue
+import threading
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import IO, Protocol
@@ -125,8 +131,9 @@ class SessionMcapWriter:
         self._count = dict.fromkeys(self._channel.values(), 0)
         self._last_t = dict.fromkeys(self._channel.values(), 0)
         self._f: IO[bytes] | None = None
-        self._closed, self._pos = False, 0
-        self._chunk_indexes: list[ChunkIndex] = []
+        self._out: _ChunkThread | None = None
+        self._sha256 = ""
+        self._closed = False
         self._meta_indexes: list[MetadataIndex] = []
         self._att_indexes: list[AttachmentIndex] = []
         self._fixed_templates: dict[str, RecordTemplate] = {}
@@ -162,6 +169,7 @@ class SessionMcapWriter:
             self._f = open(self.path, "xb")  # noqa: SIM115 (closed by close())
         except OSError as err:
             raise RecorderError(f"cannot create session file {self.path}: {err}") from err
+        self._out = _ChunkThread(self._f, self._zstd, self.path, self._faults)
         pre = file_preamble(self._channel, self.metadata, self.config_json, LIBRARY)
         self._schemas, self._channels = pre.schemas, pre.channels
         self._meta_indexes.append(pre.metadata_index)
@@ -178,10 +186,11 @@ class SessionMcapWriter:
         self.close()
 
     def flush(self) -> None:
-        """Write the pending chunk and its message indexes; flush the OS buffer (no fsync)."""
+        """Cut the pending chunk; it and everything before it reach the OS in order, and then
+        the stage ``mcap-chunk``, in the writer's thread (`_ChunkThread`; a SIGKILL then loses
+        nothing written before)."""
         self._cut_chunk()
-        self._file().flush()
-        self._faults.reach(Stage.MCAP_CHUNK, self.path)
+        self._thread().flushed()
 
     def close(self) -> None:
         """Final chunk, DataEnd, summary, Footer and magic; fsync; close. Idempotent."""
@@ -190,12 +199,40 @@ class SessionMcapWriter:
             return
         self._cut_chunk()
         self._emit(serialise(DataEnd(data_section_crc=0)))
-        self._emit(self._summary())
-        f, self._f, self._closed = self._f, None, True
-        f.flush()
-        os.fsync(f.fileno())
-        f.close()
+        out = self._thread()
+        f, self._f, self._out, self._closed = self._f, None, None, True
+        try:
+            out.finish()  # every chunk written: its offsets and sizes are known
+            summary = self._summary(out.position, out.chunk_indexes)
+            f.write(summary)
+            out.sha.update(summary)
+            f.flush()
+            os.fsync(f.fileno())
+        except OSError as err:
+            raise RecorderError(f"{self.path}: cannot write the file: {err}") from err
+        finally:
+            f.close()
+        self._sha256 = out.sha.hexdigest()
         self._faults.reach(Stage.MCAP_CLOSED, self.path)
+
+    def abandon(self) -> None:
+        """Stop without a summary (the session failed): what was written is left as a crashed
+        recording would leave it (`phri dataset repair` recovers it). Idempotent."""
+        if self._f is None or self._out is None:
+            self._closed = True
+            return
+        f, out, self._f, self._out, self._closed = self._f, self._out, None, None, True
+        try:
+            out.stop()
+        finally:
+            f.close()
+
+    @property
+    def sha256(self) -> str:
+        """Hex sha256 of the file, once `close` has returned (hashed as written)."""
+        if not self._sha256:
+            raise RecorderError(f"{self.path}: the sha256 is known once the writer is closed")
+        return self._sha256
 
     @property
     def message_counts(self) -> dict[str, int]:
@@ -316,13 +353,7 @@ class SessionMcapWriter:
                 tf_rows, self._count[self._tf.channel], t_tf, {"stamp": t_tf, "rotation": quats}
             )
             self._index_add(self._tf.channel, t_tf, (tf_idx + 1) * w + np.arange(n_tf) * w_tf)
-        prev = 0
-        pieces: list[bytes | memoryview] = []
-        for k, i in enumerate(tf_idx.tolist()):
-            pieces += (rows[prev : i + 1].reshape(-1).data, tf_rows[k].data)
-            prev = i + 1
-        pieces.append(rows[prev:].reshape(-1).data)
-        self._pending.append(*pieces)
+        self._pending.append(*_interleaved(rows, tf_rows, tf_idx))
 
     def _file(self) -> IO[bytes]:
         if self._f is None:
@@ -330,9 +361,15 @@ class SessionMcapWriter:
             raise RecorderError(f"{self.path}: session writer is {state}")
         return self._f
 
+    def _thread(self) -> _ChunkThread:
+        self._file()
+        if self._out is None:
+            raise RecorderError(f"{self.path}: session writer is not open")
+        self._out.check()
+        return self._out
+
     def _emit(self, data: bytes) -> None:
-        self._file().write(data)
-        self._pos += len(data)
+        self._thread().write(data)
 
     def _reset_pending(self) -> None:
         self._pending = PendingChunk()
@@ -372,36 +409,177 @@ class SessionMcapWriter:
             self._cut_chunk()
 
     def _add_all(self, messages: Sequence[topics.Message]) -> None:
-        """Append low-rate messages to the pending chunk (cut when it reaches the target)."""
+        """Append low-rate messages to the pending chunk (cut when it reaches the target); the
+        index entries of the messages between two cuts are added per channel in one call."""
         self._file()
-        for topic_name, t_ns, payload in messages:
-            ch = self._channel[topic_name]
-            self._check_time(ch, t_ns, t_ns, topic_name)
-            head = MESSAGE_HEAD.pack(
-                Opcode.MESSAGE, 22 + len(payload), ch, self._count[ch] & 0xFFFFFFFF, t_ns, t_ns
-            )
-            self._index_add(ch, np.array([t_ns], np.int64), np.zeros(1, np.int64))
-            self._pending.append(head, payload)
-            if self._pending.size >= CHUNK_TARGET_BYTES:
-                self._cut_chunk()
+        batch = _MessageBatch(self._pending.size)
+        try:
+            for topic_name, t_ns, payload in messages:
+                ch = self._channel[topic_name]
+                self._check_time(ch, t_ns, t_ns, topic_name)
+                head = MESSAGE_HEAD.pack(
+                    Opcode.MESSAGE, 22 + len(payload), ch, self._count[ch] & 0xFFFFFFFF, t_ns, t_ns
+                )
+                self._count[ch] += 1
+                batch.add(ch, t_ns, head, payload)
+                if batch.size >= CHUNK_TARGET_BYTES:
+                    batch.commit(self._pending)
+                    self._cut_chunk()
+                    batch = _MessageBatch(self._pending.size)
+        finally:
+            batch.commit(self._pending)
 
     def _cut_chunk(self) -> None:
         """Compress the pending messages into a Chunk, write it and its MessageIndex records."""
         if not self._pending:
             return
-        data, index = self._pending.encode(self._zstd, self._pos)
-        self._emit(data)
-        self._chunk_indexes.append(index)
+        self._thread().chunk(self._pending)
         self._reset_pending()
 
-    def _summary(self) -> bytes:
-        """Summary section, Footer and closing magic."""
+    def _summary(self, position: int, chunk_indexes: Sequence[ChunkIndex]) -> bytes:
+        """Summary section (at file offset ``position``), Footer and closing magic."""
         return summary_section(
-            self._pos,
+            position,
             self._schemas,
             self._channels,
             self._count,
-            self._chunk_indexes,
+            chunk_indexes,
             self._att_indexes,
             self._meta_indexes,
         )
+
+
+class _ChunkThread:
+    """The writer's thread: encodes (zstd, CRC) the chunks handed to it, writes them and the
+    other records in order, hashes (sha256) everything written and, after each flush, reaches
+    the stage ``mcap-chunk`` and makes the file durable (``fdatasync``, coalesced). So the
+    compression and the disk wait overlap the simulation (zstd, hashing and I/O release the
+    GIL), the final fsync has little left to do and the file is never re-read for its
+    checksum. The records reach the file in the order given: the same bytes as inline."""
+
+    def __init__(
+        self, f: IO[bytes], compressor: zstandard.ZstdCompressor, path: Path, faults: Faults
+    ) -> None:
+        self._f, self._zstd, self._path, self._faults = f, compressor, path, faults
+        self.position = 0
+        self.chunk_indexes: list[ChunkIndex] = []
+        self.sha = hashlib.sha256()
+        self._error: OSError | None = None
+        self._queue: queue.SimpleQueue[bytes | PendingChunk | None] = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._run, name="mcap-writer", daemon=True)
+        self._thread.start()
+
+    def write(self, data: bytes) -> None:
+        """Write serialised records after everything given before."""
+        if data:
+            self._queue.put(data)
+
+    def chunk(self, pending: PendingChunk) -> None:
+        """Encode `pending` as a Chunk (+ MessageIndex records) and write it."""
+        self._queue.put(pending)
+
+    def flushed(self) -> None:
+        """Everything given so far goes to the OS, then the stage, then the disk."""
+        self._queue.put(b"")  # empty: a flush (`write` never queues empty data)
+
+    def check(self) -> None:
+        """Raise the first write error of the thread (as a RecorderError)."""
+        if self._error is not None:
+            raise RecorderError(f"{self._path}: cannot write the file: {self._error}")
+
+    def finish(self) -> None:
+        """Wait until everything given is written, then raise any write error."""
+        self.stop()
+        if self._error is not None:
+            raise self._error
+
+    def stop(self) -> None:
+        """End the thread after what it was given."""
+        if self._thread.is_alive():
+            self._queue.put(None)
+            self._thread.join()
+
+    def _run(self) -> None:
+        get, sync = self._queue.get, False
+        while (item := get()) is not None:
+            if self._error is not None:
+                continue  # drain after an error
+            try:
+                if isinstance(item, PendingChunk):
+                    data, index = item.encode(self._zstd, self.position)
+                    self._write(data)
+                    self.chunk_indexes.append(index)
+                elif item:
+                    self._write(item)
+                else:  # a flush
+                    self._f.flush()
+                    self._faults.reach(Stage.MCAP_CHUNK, self._path)
+                    sync = True
+                if sync and self._queue.empty():
+                    sync = False
+                    os.fdatasync(self._f.fileno())
+            except OSError as err:
+                self._error = err
+        try:
+            self._f.flush()
+        except OSError as err:
+            self._error = self._error or err
+
+    def _write(self, data: bytes) -> None:
+        self._f.write(data)
+        self.sha.update(data)
+        self.position += len(data)
+
+
+class _MessageBatch:
+    """Message records for the pending chunk, whose size was ``base`` bytes, with their index
+    entries grouped per channel (in message order)."""
+
+    def __init__(self, base: int) -> None:
+        self.base = self.size = base
+        self.pieces: list[bytes | memoryview] = []
+        self.entries: dict[int, tuple[list[int], list[int]]] = {}
+
+    def add(self, channel: int, t_ns: int, head: bytes, payload: bytes | memoryview) -> None:
+        times, offsets = self.entries.setdefault(channel, ([], []))
+        times.append(t_ns)
+        offsets.append(self.size - self.base)
+        self.pieces += (head, payload)
+        self.size += len(head) + memoryview(payload).nbytes
+
+    def commit(self, pending: PendingChunk) -> None:
+        """Index and append the batch (once)."""
+        for channel, (times, offsets) in self.entries.items():
+            pending.index(channel, np.array(times, np.int64), np.array(offsets, np.int64))
+        if self.pieces:
+            pending.append(*self.pieces)
+        self.entries, self.pieces = {}, []
+
+
+def _interleaved(
+    rows: NDArray[np.uint8], tf_rows: NDArray[np.uint8], tf_idx: NDArray[np.intp]
+) -> list[memoryview]:
+    """Byte pieces of the records ``rows`` (n, w) with /tf record k spliced in after row
+    tf_idx[k]. Evenly spaced /tf (every d-th row, the usual case) is one interleaved copy of
+    the middle rows, so the pieces do not grow with the number of /tf samples."""
+    n_tf = tf_idx.size
+    if n_tf == 0:
+        return [rows.reshape(-1).data]
+    first, d = int(tf_idx[0]), int(tf_idx[1] - tf_idx[0]) if n_tf > 1 else 0
+    if n_tf > 2 and d > 0 and bool((np.diff(tf_idx) == d).all()):
+        end = first + 1 + (n_tf - 1) * d  # rows of the regular groups: first + 1 … end - 1
+        groups = rows[first + 1 : end].reshape(n_tf - 1, d * rows.shape[1])
+        middle = np.concatenate([groups, tf_rows[1:]], axis=1)
+        return [
+            rows[: first + 1].reshape(-1).data,
+            tf_rows[0].data,
+            middle.reshape(-1).data,
+            rows[end:].reshape(-1).data,
+        ]
+    pieces: list[memoryview] = []
+    prev = 0
+    for k, i in enumerate(tf_idx.tolist()):
+        pieces += (rows[prev : i + 1].reshape(-1).data, tf_rows[k].data)
+        prev = i + 1
+    pieces.append(rows[prev:].reshape(-1).data)
+    return pieces

@@ -3,6 +3,7 @@ campaign of one), write its MCAP + steps table, summarise."""
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -11,8 +12,7 @@ from phri_data.errors import PhriDataError
 from phri_data.faults import NO_FAULTS, Faults
 from phri_data.recorders.config import SessionConfig
 from phri_data.store.dataset_tables import correction_rows, plan_rows
-from phri_data.store.manifest import sha256_file
-from phri_data.store.tables import write_steps_table
+from phri_data.store.tables import steps_table, write_parquet_sha256
 
 if TYPE_CHECKING:
     from phri_data.learners import Learner
@@ -70,9 +70,14 @@ def record_session(
         trace = run.trace
         if trace is None:
             raise PhriDataError(f"session {sid}: the loop produced no trace")
-        fill_correction_forces(trace, run.steps)
-        summary = session_summary(run.setup, trace, run.steps, run.q_final)
-        write_steps_table(dataset_dir / steps_rel, sid, run.steps, faults)
+        table = steps_table(sid, run.steps)
+        # the steps table is encoded, written and fsynced in a thread while the summary is
+        # computed here (its disk wait overlaps that work, its encoding too on a second core)
+        with ThreadPoolExecutor(1, thread_name_prefix="steps-table") as pool:
+            steps_sha = pool.submit(write_parquet_sha256, dataset_dir / steps_rel, table, faults)
+            fill_correction_forces(trace, run.steps)
+            summary = session_summary(run.setup, trace, run.steps, run.q_final)
+            files = {mcap_rel: run.mcap_sha256, steps_rel: steps_sha.result()}
     except PhriDataError as err:
         return SessionOutcome(session_id=sid, error=f"session {sid}: {err}"), None
     outcome = SessionOutcome(
@@ -80,9 +85,6 @@ def record_session(
         summary=summary,
         corrections=correction_rows(sid, trace.corrections),
         plans=plan_rows(sid, trace.plans),
-        files={
-            mcap_rel: sha256_file(dataset_dir / mcap_rel),
-            steps_rel: sha256_file(dataset_dir / steps_rel),
-        },
+        files=files,
     )
     return outcome, run.setup.learner

@@ -40,6 +40,8 @@ from phri_data.schema.records import StepBlock
 
 NS_PER_S = 1_000_000_000
 STEP_NS = round(PHYSICS_DT_S * NS_PER_S)
+REFERENCE_WINDOW = 16_384
+"""Largest window (samples, ~16 s) of the plan reference evaluated at once (`SampledReference`)."""
 
 
 @dataclass
@@ -53,6 +55,8 @@ class SessionRun:
     steps: list[StepBlock] = field(default_factory=list)
     trace: SessionTrace | None = None
     q_final: np.ndarray = field(default_factory=lambda: np.zeros(7))
+    mcap_sha256: str = ""
+    """Hex sha256 of the MCAP written (hashed as written); empty when none was."""
 
 
 def run_session(
@@ -67,12 +71,16 @@ def run_session(
     episode's (`build_session`); the run's is ``run.setup.learner``."""
     setup = build_session(config, learner)
     loop = _Loop(setup)
+    digest = ""
     if mcap_path is None:
         loop.run(NullSink(), with_hand=False)
     else:
         with setup.open_writer(mcap_path, faults) as writer:
             loop.run(writer, with_hand=True)
-    return SessionRun(setup=setup, steps=loop.steps, trace=loop.trace, q_final=loop.q_final)
+        digest = writer.sha256
+    return SessionRun(
+        setup=setup, steps=loop.steps, trace=loop.trace, q_final=loop.q_final, mcap_sha256=digest
+    )
 
 
 class _Loop:
@@ -98,10 +106,10 @@ class _Loop:
         self.state_spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         self.control_spec = int(mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED)
         self.n_body = world.model.nbody
-        self.xfrc_cols = self.n_ctrl + 6 * world.ee_body_id + np.arange(6)
+        self.xfrc_cols = _columns(self.n_ctrl + 6 * world.ee_body_id + np.arange(6))
         # indices of qpos / qvel inside a FULLPHYSICS state vector: [time, qpos, qvel, ...]
-        self.q_idx = 1 + world.qpos_adr
-        self.qd_idx = 1 + world.model.nq + world.qvel_adr
+        self.q_idx = _columns(1 + world.qpos_adr)
+        self.qd_idx = _columns(1 + world.model.nq + world.qvel_adr)
         self._reference: tuple[Trajectory, SampledReference] | None = None
 
     def _plan_rows(self, k0: int, k1: int) -> tuple[np.ndarray, np.ndarray]:
@@ -109,8 +117,11 @@ class _Loop:
         plan = self.s.learner.plan()
         if self._reference is None or self._reference[0] is not plan:
             spline = self.s.interpolator(plan)
-            span = round(self.cfg.flush_every_s / PHYSICS_DT_S)
-            ref = SampledReference(spline, PHYSICS_DT_S, self.n_steps, self.block, span)
+            # windows of 1, 2, 4 … blocks up to REFERENCE_WINDOW samples: a plan kept for long
+            # is evaluated in a few calls, one replaced at the next block costs one block's
+            ref = SampledReference(
+                spline, PHYSICS_DT_S, self.n_steps, self.block, max(self.block, REFERENCE_WINDOW)
+            )
             self._reference = (plan, ref)
         return self._reference[1].rows(k0, k1)
 
@@ -134,6 +145,7 @@ class _Loop:
         self.trace.record_plan(s.learner, 0, writer)
         control = np.zeros((1, blk, self.n_ctrl + 6 * self.n_body))
         ctrl = control[0]
+        feedforward = np.asarray(self.gains.velocity_feedforward)
         flush_blocks = round(self.cfg.flush_every_s / self.cfg.block_s)
         f0 = 0  # first sample not yet written
         with rollout.Rollout(nthread=0) as physics:
@@ -144,7 +156,7 @@ class _Loop:
                 w = s.human.wrench(t_s[k0:k1], *ee.delayed(k0, k1, self.delay_steps))
                 wrench[k0:k1] = w
                 ctrl[:, :7] = qd_b
-                ctrl[:, 7:14] = self.gains.velocity_control(qdd_b)
+                np.multiply(feedforward, qdd_b, out=ctrl[:, 7:14])  # gains.velocity_control
                 ctrl[:, self.xfrc_cols] = w
                 physics.rollout(
                     [model],
@@ -158,17 +170,19 @@ class _Loop:
                     sensordata=sens[None, k0 + 1 : k1 + 1],
                 )
                 ee.simulated(k1)
-                s.add_human_torque(tau_h[k0:k1], states[k0:k1, self.q_idx], w)
+                if w.any():
+                    s.add_human_torque(tau_h[k0:k1], states[k0:k1, self.q_idx], w)
                 self._interaction_sample(
                     writer,
                     k1 * PHYSICS_DT_S,
-                    states[k1, self.q_idx],
-                    states[k1, self.qd_idx],
+                    states[k1, self.q_idx].copy(),
+                    states[k1, self.qd_idx].copy(),
                     sens[k1, :3],
                     tau_h[k0:k1],
                     w,
                 )
                 if (b + 1) % flush_blocks == 0 or b + 1 == self.n_blocks:
+                    ee.derived(k1 - 1)
                     # samples reach the file once per flushed second: fewer, larger calls
                     q[f0:k1], qd[f0:k1] = states[f0:k1, self.q_idx], states[f0:k1, self.qd_idx]
                     tau_cmd[f0:k1] = self.gains.torque(
@@ -192,6 +206,7 @@ class _Loop:
                         if hand is not None:
                             writer.write_hand(hand)
                     writer.flush()
+        ee.derived(n - 1)
         whole = slice(0, n)
         self.steps = [
             StepBlock(
@@ -205,7 +220,7 @@ class _Loop:
                 tau_human_Nm=tau_h,
             )
         ]
-        self.q_final = states[n, self.q_idx]
+        self.q_final = states[n, self.q_idx].copy()
         self.trace.finish(writer, self.q_final, int(n * STEP_NS))
 
     def _interaction_sample(
@@ -239,7 +254,9 @@ _XYZW = np.array([4, 5, 6, 3])
 class _EeRows:
     """The EE streams of the simulated sensordata rows (N + 1, 7) [pos (3), quat wxyz (4)]:
     position (view), quaternion xyzw, and velocity / angular velocity by backward differences
-    (row 0: against itself), each filled once per block as its rows are simulated (`simulated`)."""
+    (row 0: against itself). The derived streams are filled for every simulated row when a
+    read needs a row not filled yet: once per block, or once per two blocks when the human's
+    delay is two blocks or more."""
 
     def __init__(self, sens: np.ndarray) -> None:
         m = sens.shape[0]
@@ -248,23 +265,40 @@ class _EeRows:
         self.quat[0] = sens[0, _XYZW]
         self.angvel[:1] = _angular_velocity(self.quat[:1], self.quat[:1], PHYSICS_DT_S)  # ~1e-14
         self._done = 1  # rows below are filled
+        self._simulated = 1  # rows below are simulated
 
     def simulated(self, upto: int) -> None:
-        """Rows up to and including `upto` are simulated: fill the derived streams."""
-        a, b = self._done, upto + 1
-        self.quat[a:b] = self.sens[a:b, _XYZW]
+        """Rows up to and including `upto` are simulated."""
+        self._simulated = upto + 1
+
+    def derived(self, upto: int) -> None:
+        """Fill the derived streams of every simulated row if row `upto` is not filled yet."""
+        if upto < self._done:
+            return
+        a, b = self._done, self._simulated
+        sens, quat = self.sens, self.quat
+        quat[a:b, :3], quat[a:b, 3] = sens[a:b, 4:7], sens[a:b, 3]  # wxyz -> xyzw
         self.vel[a:b] = (self.pos[a:b] - self.pos[a - 1 : b - 1]) / PHYSICS_DT_S
-        self.angvel[a:b] = _angular_velocity(self.quat[a - 1 : b - 1], self.quat[a:b], PHYSICS_DT_S)
+        self.angvel[a:b] = _angular_velocity(quat[a - 1 : b - 1], quat[a:b], PHYSICS_DT_S)
         self._done = b
 
     def delayed(self, k0: int, k1: int, delay: int) -> tuple[np.ndarray, ...]:
         """Position (N, 3), quaternion xyzw (N, 4), velocity (N, 3) and angular velocity (N, 3)
         at rows max(k − delay, 0), k = k0 … k1 − 1 (already simulated: delay ≥ k1 − k0)."""
         lo = k0 - delay
+        self.derived(k1 - 1 - delay)
         rows: slice | np.ndarray = (
             slice(lo, k1 - delay) if lo >= 0 else np.maximum(np.arange(lo, k1 - delay), 0)
         )
         return self.pos[rows], self.quat[rows], self.vel[rows], self.angvel[rows]
+
+
+def _columns(index: np.ndarray) -> slice | np.ndarray:
+    """``index`` as a slice when it is a run of consecutive columns (cheaper to apply)."""
+    i = np.asarray(index)
+    if i.ndim == 1 and i.size and np.array_equal(i, np.arange(i[0], i[0] + i.size)):
+        return slice(int(i[0]), int(i[0]) + i.size)
+    return i
 
 
 # q1 ⊗ conj(q0) as 4 products per component (vx, vy, vz, w), summed in this order:

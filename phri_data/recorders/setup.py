@@ -137,7 +137,11 @@ class SessionSetup:
             faults=faults,
         )
         writer.open()
-        yield writer
+        try:
+            yield writer
+        except BaseException:
+            writer.abandon()  # left as a crashed recording: `phri dataset repair` recovers it
+            raise
         writer.close()
 
 

@@ -168,15 +168,12 @@ class ArmKinematics:
         ``joint_origins[j].xyz_m``. Vectorised over N samples (for /tf at >= 100 Hz).
         """
         qs = np.asarray(qs, dtype=np.float64).reshape(-1, N_JOINTS)
-        movable = [o for o in self.joint_origins if o.movable]
-        out = np.empty((len(qs), N_JOINTS, 4))
+        origins = np.array([o.quat_xyzw for o in self.joint_origins if o.movable])  # (7, 4)
         half = 0.5 * qs
         rz = np.zeros((len(qs), N_JOINTS, 4))
         rz[..., 2] = np.sin(half)
         rz[..., 3] = np.cos(half)
-        for j, origin in enumerate(movable):
-            out[:, j] = _quat_mul(np.asarray(origin.quat_xyzw), rz[:, j])
-        return out
+        return _quat_mul(origins, rz)  # every joint at once, the same products per element
 
 
 def _rz_chain_frames(placements: Array, qs: Array) -> tuple[Array, Array, Array, Array]:
@@ -219,9 +216,9 @@ def _rz_chain_jacobian(pos: Array, axes: Array, origins: Array) -> Array:
 
 
 def _quat_mul(a: Array, b: Array) -> Array:
-    """Hamilton product a ⊗ b of xyzw quaternions; a (4,), b (N, 4)."""
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
+    """Hamilton product a ⊗ b of xyzw quaternions (..., 4), broadcast; e.g. a (4,), b (N, 4)."""
+    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
     return np.stack(
         [
             aw * bx + ax * bw + ay * bz - az * by,
@@ -229,7 +226,7 @@ def _quat_mul(a: Array, b: Array) -> Array:
             aw * bz + ax * by - ay * bx + az * bw,
             aw * bw - ax * bx - ay * by - az * bz,
         ],
-        axis=1,
+        axis=-1,
     )
 
 

@@ -17,6 +17,7 @@ fsync, rename, fsync dir). The readers return numpy arrays / records again.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import os
 import re
@@ -64,26 +65,48 @@ def steps_table_path(dataset_dir: str | os.PathLike[str], session_id: str) -> Pa
     return Path(dataset_dir) / "tables" / "steps" / f"{check_session_id(session_id)}.parquet"
 
 
+def parquet_bytes(table: pa.Table) -> pa.Buffer:
+    """``table`` encoded as a Parquet file with this module's fixed options, in memory.
+
+    zstd level 1; dictionary encoding only for string columns (on float columns it costs 5x
+    the write time and makes the files larger). The steps table (`STEPS_SCHEMA`) stores its
+    float64 columns BYTE_STREAM_SPLIT (the bytes of each value's significance grouped before
+    compression: 1 kHz samples of smooth signals compress to ~2/3 of the size, at a slightly
+    lower cost; every Parquet reader of the last years decodes it)."""
+    strings = [f.name for f in table.schema if pa.types.is_string(f.type)]
+    split = _float_leaves(table.schema) if table.schema.equals(STEPS_SCHEMA) else False
+    sink = pa.BufferOutputStream()
+    pq.write_table(
+        table.replace_schema_metadata(None),
+        sink,
+        compression="zstd",
+        compression_level=1,
+        use_dictionary=strings,
+        use_byte_stream_split=split,
+        row_group_size=ROW_GROUP_ROWS,
+        write_statistics=True,
+    )
+    return sink.getvalue()
+
+
 def write_parquet(
     path: str | os.PathLike[str], table: pa.Table, faults: Faults = NO_FAULTS
 ) -> Path:
-    """Write ``table`` atomically (creating its directory) with this module's fixed options.
-
-    zstd level 1; dictionary encoding only for string columns (on float columns it costs 5x
-    the write time and makes the files larger). ``faults``: see `atomic_path`.
-    """
-    strings = [f.name for f in table.schema if pa.types.is_string(f.type)]
-    with atomic_path(path, make_parents=True, faults=faults) as tmp:
-        pq.write_table(
-            table.replace_schema_metadata(None),
-            tmp,
-            compression="zstd",
-            compression_level=1,
-            use_dictionary=strings,
-            row_group_size=ROW_GROUP_ROWS,
-            write_statistics=True,
-        )
+    """Write ``table`` atomically (creating its directory) as `parquet_bytes` encodes it.
+    ``faults``: see `atomic_path`."""
+    write_parquet_sha256(path, table, faults)
     return Path(path)
+
+
+def write_parquet_sha256(
+    path: str | os.PathLike[str], table: pa.Table, faults: Faults = NO_FAULTS
+) -> str:
+    """`write_parquet`, returning the hex sha256 of the file (hashed in memory, not re-read)."""
+    with atomic_path(path, make_parents=True, faults=faults) as tmp:
+        data = parquet_bytes(table)
+        with tmp.open("wb") as f:
+            f.write(data)
+    return hashlib.sha256(data).hexdigest()
 
 
 def read_parquet(path: str | os.PathLike[str], schema: pa.Schema | None = None) -> pa.Table:
@@ -226,6 +249,18 @@ def read_records(path: str | os.PathLike[str], cls: type[R]) -> list[tuple[str, 
 
 
 # --------------------------------------------------------------------------- arrow <-> numpy
+
+
+def _float_leaves(schema: pa.Schema) -> list[str]:
+    """Parquet column paths (``name.list.element``…) of the float64 leaves of ``schema``."""
+    out = []
+    for f in schema:
+        path, dtype = f.name, f.type
+        while _is_list(dtype):
+            path, dtype = f"{path}.list.element", dtype.value_type
+        if pa.types.is_float64(dtype):
+            out.append(path)
+    return out
 
 
 def _width(dtype: pa.DataType) -> tuple[int, ...]:

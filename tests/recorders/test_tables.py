@@ -112,8 +112,8 @@ def test_failed_write_leaves_old_file_and_no_temp(
     tables.write_steps_table(path, "s", bs)
     before = path.read_bytes()
 
-    def half_write(table: pa.Table, where: Path, **_: object) -> None:
-        Path(where).write_bytes(b"PAR1 half a file")
+    def half_write(table: pa.Table, where: pa.NativeFile, **_: object) -> None:
+        where.write(b"PAR1 half a file")  # the table is encoded in memory, then written
         raise OSError("disk full")
 
     monkeypatch.setattr(tables.pq, "write_table", half_write)
