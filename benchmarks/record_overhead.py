@@ -26,7 +26,7 @@ from phri_data.robot.world import ArmWorld
 from phri_data.tasks import TASKS
 
 TARGET = 3.0
-REPEATS = 3
+REPEATS = 4
 
 
 def bare_loop(n_steps: int) -> float:
@@ -54,9 +54,8 @@ def measure(duration_s: float, tmp: Path, label: str) -> tuple[float, float]:
     """(best record time, best bare-loop time) under the current CPU affinity."""
     n_steps = round(duration_s * 1000)
     record(1.0, tmp / f"warmup-{label}")
-    recorded = min(record(duration_s, tmp / f"{label}-{i}") for i in range(REPEATS))
-    bare = min(bare_loop(n_steps) for _ in range(REPEATS))
-    return recorded, bare
+    runs = [(record(duration_s, tmp / f"{label}-{i}"), bare_loop(n_steps)) for i in range(REPEATS)]
+    return min(r for r, _ in runs), min(b for _, b in runs)  # interleaved: the same conditions
 
 
 def main() -> None:
