@@ -48,6 +48,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     _single_threaded_blas()
     args = list(sys.argv[1:] if argv is None else argv)
     try:
+        if len(args) == 2 and args[0] == "list" and args[1] in list_cmd.KINDS:
+            # typer would build a pydantic TypeAdapter for KIND first: importing pydantic is
+            # half of what `phri list` costs; other argument lists (--help, a bad kind) go
+            # through typer
+            return _list_plugins(args[1])
         result = app(args, standalone_mode=False, prog_name="phri")
     except typer.Exit as done:
         return int(done.exit_code)
@@ -63,6 +68,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"phri: error: {_one_line(str(message))}{_bad_input(err)}", file=sys.stderr)
         return 2
     return int(result) if isinstance(result, int) else 0
+
+
+def _list_plugins(kind: str) -> int:
+    """`phri list KIND` without typer; a reader that closed the pipe (``phri list learners |
+    head -1``) ends it quietly with status 1, as click does for the other commands."""
+    try:
+        list_cmd.list_plugins(kind)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no error at exit
+        return 1
+    return 0
 
 
 def _single_threaded_blas() -> None:

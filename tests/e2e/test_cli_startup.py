@@ -22,7 +22,13 @@ from phri_data.learners import LEARNERS
 from phri_data.registry import Registry
 from phri_data.tasks import TASKS, task_summary
 
-HEAVY = ("mujoco", "scipy", "pinocchio", "rerun", "pyarrow", "pandas", "crocoddyl", "filterpy")
+HEAVY = (
+    *("mujoco", "scipy", "pinocchio", "rerun", "pyarrow", "pandas", "crocoddyl", "filterpy"),
+    "rich",  # typer's rich help formatter (the help is plain click text)
+)
+TYPER_COERCION = "pydantic"
+"""typer builds a pydantic TypeAdapter per parameter of a subcommand it parses (a
+subcommand's --help too); `phri --help` and `phri list KIND` need none."""
 COMMANDS = (
     ("--help",),
     ("list", "learners"),
@@ -48,7 +54,8 @@ def _env() -> dict[str, str]:
 
 @pytest.mark.parametrize("args", COMMANDS, ids=" ".join)
 def test_help_and_list_import_no_heavy_package(args: tuple[str, ...]) -> None:
-    probe = _PROBE.format(heavy=repr(HEAVY))
+    lean = args in (("--help",),) or args[0] == "list"
+    probe = _PROBE.format(heavy=repr((*HEAVY, TYPER_COERCION) if lean else HEAVY))
     out = subprocess.run(
         [sys.executable, "-c", probe, *args],
         capture_output=True,
@@ -91,6 +98,20 @@ def test_list_prints_the_plug_ins_own_summaries(capsys: pytest.CaptureFixture[st
         assert human.params == params
     for name in LEARNERS.names():
         assert getattr(LEARNERS.get(name), "name", name) == name
+
+
+@pytest.mark.parametrize("kind", ["tasks", "humans", "learners", "profiles"])
+def test_list_prints_what_the_typer_command_prints(
+    kind: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`phri list KIND` skips typer's parsing (main's shortcut); the same command through the
+    typer app prints the same lines."""
+    from phri_data.cli.main import app, main
+
+    assert main(["list", kind]) == 0
+    direct = capsys.readouterr().out
+    app(["list", kind], standalone_mode=False, prog_name="phri")
+    assert capsys.readouterr().out == direct and direct
 
 
 def test_a_reference_is_imported_on_its_first_get_only(
