@@ -94,6 +94,8 @@ def _direct(
     if bounds is not None:
         lb = np.broadcast_to(np.asarray(bounds.lb, dtype=np.float64), (n,))
         ub = np.broadcast_to(np.asarray(bounds.ub, dtype=np.float64), (n,))
+        if np.any(lb > ub):  # scipy's own check and message
+            raise ValueError("LBFGSB - one of the lower bounds is greater than an upper bound.")
         x0 = np.clip(x0, lb, ub)
         has_lb, has_ub = ~np.isinf(lb), ~np.isinf(ub)
         low_bnd[has_lb], upper_bnd[has_ub] = lb[has_lb], ub[has_ub]
