@@ -1,7 +1,8 @@
 """`--executor ray` across two Ray nodes: a head (`ray start --head`) and a second node that
 joins it (`ray start --address HEAD`), one CPU each, both on this machine. A 200-session
 `phri record` and a closed-loop `phri evaluate` run on that cluster (RAY_ADDRESS) give the
-same bytes as the process executor, and the record's tasks ran on both nodes.
+same bytes as the process executor (run meanwhile, on a background thread: starting the
+nodes is mostly waiting), and the record's tasks ran on both nodes.
 
 Each node has its own short private ``--temp-dir`` (Ray's socket paths are limited to ~107
 characters), so a node's worker logs tell which tasks it ran (Ray marks each task in its
@@ -207,8 +208,8 @@ def test_record_and_closed_loop_evaluate_on_two_nodes_equal_process_bytes(
         ]
         head = cluster.add_node(cpus=1)
         second = cluster.add_node(cpus=1)
-        nodes = _nodes(cluster.address, env)
-        assert nodes == [{"alive": True, "cpus": 1.0}] * 2, nodes
+        nodes = _nodes(cluster.address, env)  # (a retried start leaves a dead node listed)
+        assert [n["cpus"] for n in nodes if n["alive"]] == [1.0, 1.0], nodes
 
         on_ray = {**env, "RAY_ADDRESS": cluster.address}
         _phri([*RECORD, "--executor", "ray", "--jobs", "2", "--out", str(ray_ds)], on_ray)
