@@ -208,8 +208,10 @@ class HandPredictor:
             # steady state: P and the gain no longer change, x_k = (I - K H) F x_{k-1} + K z_k
             a, gain = self._steady
             x = np.array(kf.x[:, 0])
-            for j in range(i, k):
-                x = a @ x + gain @ z[j]
+            dot = np.dot  # the same BLAS products as ``a @ x + gain @ z[j]``, less dispatch
+            for j, z_j in enumerate(z[i:], start=i):
+                x = dot(a, x)
+                x += dot(gain, z_j)
                 xs[j] = x
             ps[i:] = kf.P
             kf.x = x.reshape(9, 1)

@@ -1,15 +1,22 @@
 """The session loop's batched paths equal the per-sample definitions they replace, to the bit:
 the plan reference evaluated in windows, the EE streams derived once per block, the sensor
-noise drawn for the whole session."""
+noise drawn for the whole session; the files' checksums taken as they are written."""
 
 from __future__ import annotations
 
+import hashlib
+from pathlib import Path
+
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 
 from phri_data.errors import PlanningError
 from phri_data.planning.interpolation import SampledReference, WaypointInterpolator
-from phri_data.recorders.session import _angular_velocity, _EeRows
+from phri_data.recorders.config import RecordConfig
+from phri_data.recorders.outcome import record_session
+from phri_data.recorders.session import _angular_velocity, _EeRows, run_session
+from phri_data.store.tables import read_steps_table
 
 DT = 0.001
 
@@ -102,3 +109,23 @@ def test_sensor_noise_of_the_session_equals_block_by_block_draws() -> None:
     rng = np.random.default_rng(7)
     blocks = np.concatenate([rng.normal(0.0, 0.3, size=(100, 7)) for _ in range(10)])
     np.testing.assert_array_equal(whole, blocks)
+
+
+def test_recorded_files_match_their_hashes_and_the_run(tmp_path: Path) -> None:
+    """The MCAP's sha256 is taken as its thread writes it, the steps table's from its bytes in
+    memory: both equal the files' own; the table holds the run's samples exactly."""
+    cfg = RecordConfig(task="cup", learner="none", human="rational", duration_s=2.0)
+    config = cfg.session_configs()[0]
+    (tmp_path / "sessions").mkdir()
+    outcome, _ = record_session(config, tmp_path)
+    assert not outcome.error and len(outcome.files) == 2
+    for rel, digest in outcome.files.items():
+        assert hashlib.sha256((tmp_path / rel).read_bytes()).hexdigest() == digest, rel
+    steps_path = tmp_path / "tables" / "steps" / f"{config.session_id}.parquet"
+    encodings = pq.ParquetFile(steps_path).metadata.row_group(0).column(2).encodings
+    assert "BYTE_STREAM_SPLIT" in encodings  # q_rad
+    _, steps = read_steps_table(steps_path)
+    run = run_session(config, None)
+    for name in ("t_ns", "q_rad", "tau_cmd_Nm", "ee_quat_world_xyzw", "tau_human_Nm"):
+        np.testing.assert_array_equal(getattr(steps, name), getattr(run.steps[0], name))
+    assert len(steps) == 2000
