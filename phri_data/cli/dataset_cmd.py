@@ -21,7 +21,7 @@ Example:
 
 INFO_HELP = """Sessions, tasks, learners, human models, duration, size and format version.
 
-Reads dataset.json and tables/sessions.parquet only (no MCAP is opened).
+Reads the manifest and tables/sessions.parquet only (no MCAP or other session file is opened).
 
 Example:
 
@@ -37,7 +37,7 @@ Example:
   phri dataset verify runs/cup-map
 """  # noqa: E501
 
-REPAIR_HELP = """Fix what can be fixed: rebuild damaged MCAPs, regenerate missing or stale tables from the MCAPs, rewrite dataset.json.
+REPAIR_HELP = """Fix what can be fixed: rebuild damaged MCAPs, regenerate missing or stale tables from the MCAPs, rewrite the manifest (a format 1.x dataset is migrated to 2.0.0).
 
 Never deletes a file: everything replaced is kept in DIR/.repair-backup/<n>/. Verifies the result afterwards (exit 1 if problems remain).
 
@@ -48,7 +48,7 @@ Example:
 
 SQL_HELP = """Run one read-only SELECT with DuckDB over the dataset's tables.
 
-Views: sessions, steps, corrections, plans (tables/*.parquet). Only a single SELECT statement is accepted; files outside the dataset cannot be read and nothing can be written.
+Views: sessions, steps, corrections, plans (tables/*.parquet), files (the file table); a query gets the views it names. Only a single SELECT statement is accepted; files outside the dataset cannot be read and nothing can be written.
 
 Example:
 
