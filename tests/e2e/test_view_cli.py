@@ -314,7 +314,11 @@ def test_native_view_streams_to_the_viewer_and_writes_nothing(
             time.sleep(0.5)
     finally:
         os.killpg(receiver.pid, 2)
-        receiver.wait(timeout=30)
+        try:
+            receiver.wait(timeout=30)
+        except subprocess.TimeoutExpired:  # never leave the receiver behind
+            os.killpg(receiver.pid, 9)
+            receiver.wait(timeout=30)
 
 
 def test_view_imports_no_simulator_and_no_kinematics(dataset: Path, tmp_path: Path) -> None:
