@@ -200,12 +200,7 @@ class _Loop:
                         tau_human_Nm=tau_h[rows],
                     )
                     f0 = k1
-                    writer.write_steps(second)
-                    if with_hand:  # mocap never feeds back: batch it
-                        hand = s.hand_block(second, self.hand_every)
-                        if hand is not None:
-                            writer.write_hand(hand)
-                    writer.flush()
+                    self._write_second(writer, second, with_hand)
         ee.derived(n - 1)
         whole = slice(0, n)
         self.steps = [
@@ -222,6 +217,16 @@ class _Loop:
         ]
         self.q_final = states[n, self.q_idx].copy()
         self.trace.finish(writer, self.q_final, int(n * STEP_NS))
+
+    def _write_second(self, writer: SessionSink, second: StepBlock, with_hand: bool) -> None:
+        """A flushed second's samples, its hand stream (mocap never feeds back: batched), the
+        flush."""
+        writer.write_steps(second)
+        if with_hand:
+            hand = self.s.hand_block(second, self.hand_every)
+            if hand is not None:
+                writer.write_hand(hand)
+        writer.flush()
 
     def _interaction_sample(
         self,
