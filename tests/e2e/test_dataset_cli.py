@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import platform
 import shutil
 from pathlib import Path
@@ -141,3 +142,51 @@ def test_merge_and_split(
     )
     assert bad.code == 2 and "task, learner, participant" in bad.err
     assert tree_bytes(dataset) == before
+
+
+def test_a_damaged_file_table_is_one_line_exit_2_and_repair_fixes_it(
+    capsys: pytest.CaptureFixture[str], copy: Path
+) -> None:
+    table = copy / "tables" / "files.parquet"
+    data = bytearray(table.read_bytes())
+    data[len(data) // 2] ^= 0x01  # same size, other content
+    table.write_bytes(bytes(data))
+    before = tree_bytes(copy)
+    for args in (
+        ("info", str(copy)),
+        ("sql", str(copy), "SELECT count(*) FROM sessions"),
+        ("split", str(copy), "--by", "task", "--out", str(copy.parent / "parts"), "--quiet"),
+    ):
+        result = run_cli(capsys, "dataset", *args)
+        lines = [line for line in result.err.splitlines() if line.strip()]
+        assert result.code == 2 and len(lines) == 1, (args, result.err)
+        assert "files.parquet: sha256 differs from dataset.json" in lines[0], lines[0]
+        assert "repair" in lines[0] and "Traceback" not in result.err
+    assert run_cli(capsys, "dataset", "verify", str(copy), "--quiet").code == 1
+    assert tree_bytes(copy) == before and not (copy.parent / "parts").exists()
+    assert run_cli(capsys, "dataset", "repair", str(copy), "--quiet").code == 0
+    assert run_cli(capsys, "dataset", "verify", str(copy), "--quiet").code == 0
+    assert list(read_manifest(copy).sessions) == SESSIONS
+
+
+def test_a_legacy_dataset_is_read_and_migrated_by_repair(
+    capsys: pytest.CaptureFixture[str], dataset: Path, copy: Path
+) -> None:
+    manifest = read_manifest(copy)
+    head = {
+        "format_version": "1.5.0",
+        "name": manifest.name,
+        "created_by": manifest.created_by,
+        "generator": dict(manifest.generator),
+        "provenance": manifest.provenance,
+        "sessions": list(manifest.sessions),
+        "files": {p: {"sha256": e.sha256, "bytes": e.bytes} for p, e in manifest.files.items()},
+    }
+    (copy / "dataset.json").write_text(json.dumps(head, sort_keys=True, indent=2) + "\n")
+    (copy / "tables" / "files.parquet").unlink()
+    info = run_cli(capsys, "dataset", "info", str(copy))
+    assert info.code == 0 and "format version  1.5.0" in info.out, info.err
+    assert run_cli(capsys, "dataset", "repair", str(copy), "--quiet").code == 0
+    for rel in ("dataset.json", "tables/files.parquet"):
+        assert (copy / rel).read_bytes() == (dataset / rel).read_bytes(), rel
+    assert run_cli(capsys, "dataset", "verify", str(copy), "--quiet").code == 0
