@@ -130,11 +130,13 @@ class FileTable(Mapping[str, FileEntry]):
         return FileEntry(self.digests[i].as_py().hex(), self.sizes[i].as_py())
 
     def __contains__(self, rel: object) -> bool:
+        if not isinstance(rel, str):
+            return False
         try:
-            self[str(rel)]
+            self[rel]
         except KeyError:
             return False
-        return isinstance(rel, str)
+        return True
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._entries)
