@@ -5,6 +5,7 @@ Frames: world (robot base, z up), metres, seconds of simulated session time; qua
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -99,6 +100,7 @@ class PathSampler:
         self._t, self._p, self._q = t, p, q
         self._k = len(t)
         self._constant = len(path) == 1
+        self._t_list = [float(x) for x in t]
         dt = np.diff(t)
         self._inv_dt = 1.0 / dt
         self._dp = np.diff(p, axis=0)
@@ -188,8 +190,9 @@ class PathSampler:
         n, t = p.shape[0], self._t
         if self._constant:
             return np.full(n, t[0])
-        lo = min(max(int(np.searchsorted(t, t_lo_s, side="right")) - 1, 0), self._k - 2)
-        hi = min(max(int(np.searchsorted(t, t_hi_s, side="left")), lo + 1), self._k - 1)
+        # bisect on the times as floats: np.searchsorted's sides, without its per-call cost
+        lo = min(max(bisect.bisect_right(self._t_list, t_lo_s) - 1, 0), self._k - 2)
+        hi = min(max(bisect.bisect_left(self._t_list, t_hi_s), lo + 1), self._k - 1)
         # squared distance to segment m: |r|² - 2u (r·d) + u² |d|², r = p - a_m, all as (N, M)
         a, d = self._p[lo:hi], self._dp[lo:hi]  # (M, 3) segment starts / vectors
         dd = self._dd[lo:hi]
