@@ -1,7 +1,8 @@
 """`phri dataset verify`: check everything a dataset holds, reporting each problem with its file.
 
-1. ``dataset.json``, entry by entry (`lenient_manifest`): format version, paths (no ``..``, no
-   absolute paths, no symlink out of the dataset), checksums, session ids.
+1. The manifest, entry by entry (`lenient_manifest`): ``dataset.json``'s fields and format
+   version, the file table against its checksum and row by row: paths (no ``..``, no absolute
+   paths, no symlink out of the dataset), sizes, checksums, session ids.
 2. Every listed file: present, the listed size and sha256; then its content:
    MCAPs with `check_mcap` (summary, chunk CRCs, every chunk's start and end time and every
    message index entry against the messages inside, the topics of docs/format.md and schema names,
