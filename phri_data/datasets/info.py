@@ -3,7 +3,8 @@
 No MCAP, no 1 kHz table and no per-session file is opened or stat'ed, so the cost does not
 grow with the recorded data: the checks of `open_intact` (the manifest head, the file table's
 columns, the sessions table), then vectorised counts over ``sessions.parquet`` and sums over
-the file table (``benchmarks/dataset_scale.py``: ~0.2 s at 10^5 sessions, linear in them).
+the file table (``benchmarks/dataset_scale.py``: ~0.5 s at 10^5 sessions on 2 loaded cores,
+linear in them).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 ``open_dataset(path)`` runs the checks every command needs, at a cost independent of the data
 volume and of the number of files (no MCAP is opened, no 1 kHz table is read, no per-session
-file is touched: ~0.2 s for 10^5 sessions, docs/scale.md), and fails with a `DatasetError`
+file is touched: ~0.3 s for 10^5 sessions, docs/scale.md), and fails with a `DatasetError`
 naming the file, field and bad value:
 
 * ``dataset.json`` exists (else "not a phri-data dataset") and passes `read_manifest` (a newer
