@@ -11,11 +11,10 @@ four complete Message records of /joint_states, /ee_pose, /human/wrench and /hum
 patched column-wise through strided views (`phri_data.schema.cdr.FixedLayout`); the /tf record
 of every ``tf_decimation``-th sample (by absolute time) is spliced in after its sample, so the
 1 kHz streams are in log_time order across channels too. A chunk is cut once it holds >= 1 MiB
-uncompressed and on every `flush`. The chunks are compressed, written, hashed and synced to disk
-by the writer's own thread (`_ChunkThread`), in order, so that this work overlaps the simulation;
-each flushed chunk is in the OS when its ``mcap-chunk`` stage is reached (a SIGKILL then loses
-nothing before it), and `close` waits for all of it. No wall clock anywhere: identical input,
-identical bytes.
+uncompressed and on every `flush`; after `flush` returns everything written is in the OS (a
+SIGKILL loses nothing before it). The chunks are compressed, written, hashed and synced to disk by
+the writer's own thread (`_ChunkThread`), in order, so that the disk wait (and compression between
+flushes) overlaps the simulation. No wall clock anywhere: identical input, identical bytes.
 """
 
 from __future__ import annotations
@@ -186,11 +185,12 @@ class SessionMcapWriter:
         self.close()
 
     def flush(self) -> None:
-        """Cut the pending chunk; it and everything before it reach the OS in order, and then
-        the stage ``mcap-chunk``, in the writer's thread (`_ChunkThread`; a SIGKILL then loses
-        nothing written before)."""
+        """Write the pending chunk and its message indexes; when this returns everything
+        written is in the OS (a SIGKILL loses nothing before it) and the stage ``mcap-chunk``
+        was reached. The disk sync follows in the background (`_ChunkThread`)."""
         self._cut_chunk()
         self._thread().flushed()
+        self._thread()  # raises the thread's write error, if any
 
     def close(self) -> None:
         """Final chunk, DataEnd, summary, Footer and magic; fsync; close. Idempotent."""
@@ -451,11 +451,12 @@ class SessionMcapWriter:
 
 class _ChunkThread:
     """The writer's thread: encodes (zstd, CRC) the chunks handed to it, writes them and the
-    other records in order, hashes (sha256) everything written and, after each flush, reaches
-    the stage ``mcap-chunk`` and makes the file durable (``fdatasync``, coalesced). So the
-    compression and the disk wait overlap the simulation (zstd, hashing and I/O release the
-    GIL), the final fsync has little left to do and the file is never re-read for its
-    checksum. The records reach the file in the order given: the same bytes as inline."""
+    other records in order and hashes (sha256) everything written; a flush returns once all of
+    it is in the OS and the stage ``mcap-chunk`` was reached, and the thread then makes the
+    file durable (``fdatasync``, coalesced) while the simulation goes on. So chunks cut between
+    flushes are compressed beside the simulation (zstd, hashing and I/O release the GIL), the
+    disk wait overlaps it, the final fsync has little left to do and the file is never re-read
+    for its checksum. The records reach the file in the order given: the same bytes as inline."""
 
     def __init__(
         self, f: IO[bytes], compressor: zstandard.ZstdCompressor, path: Path, faults: Faults
@@ -465,6 +466,7 @@ class _ChunkThread:
         self.chunk_indexes: list[ChunkIndex] = []
         self.sha = hashlib.sha256()
         self._error: OSError | None = None
+        self._in_os = threading.Semaphore(0)  # released once per flush handled
         self._queue: queue.SimpleQueue[bytes | PendingChunk | None] = queue.SimpleQueue()
         self._thread = threading.Thread(target=self._run, name="mcap-writer", daemon=True)
         self._thread.start()
@@ -479,8 +481,10 @@ class _ChunkThread:
         self._queue.put(pending)
 
     def flushed(self) -> None:
-        """Everything given so far goes to the OS, then the stage, then the disk."""
+        """Everything given so far goes to the OS, then the stage is reached, then this
+        returns; the disk sync follows."""
         self._queue.put(b"")  # empty: a flush (`write` never queues empty data)
+        self._in_os.acquire()
 
     def check(self) -> None:
         """Raise the first write error of the thread (as a RecorderError)."""
@@ -502,10 +506,10 @@ class _ChunkThread:
     def _run(self) -> None:
         get, sync = self._queue.get, False
         while (item := get()) is not None:
-            if self._error is not None:
-                continue  # drain after an error
             try:
-                if isinstance(item, PendingChunk):
+                if self._error is not None:
+                    pass  # drain after an error
+                elif isinstance(item, PendingChunk):
                     data, index = item.encode(self._zstd, self.position)
                     self._write(data)
                     self.chunk_indexes.append(index)
@@ -515,11 +519,17 @@ class _ChunkThread:
                     self._f.flush()
                     self._faults.reach(Stage.MCAP_CHUNK, self._path)
                     sync = True
-                if sync and self._queue.empty():
-                    sync = False
-                    os.fdatasync(self._f.fileno())
             except OSError as err:
                 self._error = err
+            finally:
+                if isinstance(item, bytes) and not item:
+                    self._in_os.release()
+            if sync and self._error is None and self._queue.empty():
+                sync = False
+                try:
+                    os.fdatasync(self._f.fileno())
+                except OSError as err:
+                    self._error = err
         try:
             self._f.flush()
         except OSError as err:
