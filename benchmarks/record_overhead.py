@@ -3,10 +3,9 @@
 Records one simulated session of DURATION_S seconds (MuJoCo physics at 1 kHz, simulated human,
 Kalman hand predictor, MCAP + Parquet output, durable and hashed as `phri record` does) and
 divides its wall time by that of a plain Python loop calling `mujoco.mj_step` on the same model
-for the same number of steps. Both are measured twice in the same run: on every core the
-process may use (the recorder's writer thread overlaps compression and disk waits with the
-simulation) and pinned to one core (`os.sched_setaffinity`, as ``taskset -c 0``), where that
-overlap buys nothing but the disk waits. Best of REPEATS each.
+for the same number of steps. Both are measured twice in the same run, interleaved: on every
+core the process may use (the steps table is written in a thread beside the summary) and pinned
+to one core (`os.sched_setaffinity`, as ``taskset -c 0``). Best of REPEATS each.
 Target: ratio <= 3.0 on both. Run: python benchmarks/record_overhead.py [duration_s]
 """
 

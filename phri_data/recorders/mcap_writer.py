@@ -12,9 +12,9 @@ patched column-wise through strided views (`phri_data.schema.cdr.FixedLayout`); 
 of every ``tf_decimation``-th sample (by absolute time) is spliced in after its sample, so the
 1 kHz streams are in log_time order across channels too. A chunk is cut once it holds >= 1 MiB
 uncompressed and on every `flush`; after `flush` returns everything written is in the OS (a
-SIGKILL loses nothing before it). The chunks are compressed, written, hashed and synced to disk by
-the writer's own thread (`_ChunkThread`), in order, so that the disk wait (and compression between
-flushes) overlaps the simulation. No wall clock anywhere: identical input, identical bytes.
+SIGKILL loses nothing before it). Everything written is hashed as it is written (`sha256`), so
+the file is never re-read for its checksum. No wall clock anywhere: identical input, identical
+bytes.
 """
 
 from __future__ import annotations
@@ -23,8 +23,6 @@ import hashlib
 import json
 import math
 import os
-import queue
-import threading
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import IO, Protocol
@@ -130,7 +128,7 @@ class SessionMcapWriter:
         self._count = dict.fromkeys(self._channel.values(), 0)
         self._last_t = dict.fromkeys(self._channel.values(), 0)
         self._f: IO[bytes] | None = None
-        self._out: _ChunkThread | None = None
+        self._out: _ChunkFile | None = None
         self._sha256 = ""
         self._closed = False
         self._meta_indexes: list[MetadataIndex] = []
@@ -168,7 +166,7 @@ class SessionMcapWriter:
             self._f = open(self.path, "xb")  # noqa: SIM115 (closed by close())
         except OSError as err:
             raise RecorderError(f"cannot create session file {self.path}: {err}") from err
-        self._out = _ChunkThread(self._f, self._zstd, self.path, self._faults)
+        self._out = _ChunkFile(self._f, self._zstd, self.path, self._faults)
         pre = file_preamble(self._channel, self.metadata, self.config_json, LIBRARY)
         self._schemas, self._channels = pre.schemas, pre.channels
         self._meta_indexes.append(pre.metadata_index)
@@ -185,12 +183,9 @@ class SessionMcapWriter:
         self.close()
 
     def flush(self) -> None:
-        """Write the pending chunk and its message indexes; when this returns everything
-        written is in the OS (a SIGKILL loses nothing before it) and the stage ``mcap-chunk``
-        was reached. The disk sync follows in the background (`_ChunkThread`)."""
+        """Write the pending chunk and its message indexes; flush the OS buffer (no fsync)."""
         self._cut_chunk()
-        self._thread().flushed()
-        self._thread()  # raises the thread's write error, if any
+        self._out_file().flushed()
 
     def close(self) -> None:
         """Final chunk, DataEnd, summary, Footer and magic; fsync; close. Idempotent."""
@@ -199,31 +194,24 @@ class SessionMcapWriter:
             return
         self._cut_chunk()
         self._emit(serialise(DataEnd(data_section_crc=0)))
-        out = self._thread()
+        out = self._out_file()
+        out.write(self._summary(out.position, out.chunk_indexes))
         f, self._f, self._out, self._closed = self._f, None, None, True
-        try:
-            out.finish()  # every chunk written: its offsets and sizes are known
-            summary = self._summary(out.position, out.chunk_indexes)
-            f.write(summary)
-            out.sha.update(summary)
-            f.flush()
-            os.fsync(f.fileno())
-        except OSError as err:
-            raise RecorderError(f"{self.path}: cannot write the file: {err}") from err
-        finally:
-            f.close()
+        f.flush()
+        os.fsync(f.fileno())
+        f.close()
         self._sha256 = out.sha.hexdigest()
         self._faults.reach(Stage.MCAP_CLOSED, self.path)
 
     def abandon(self) -> None:
         """Stop without a summary (the session failed): what was written is left as a crashed
         recording would leave it (`phri dataset repair` recovers it). Idempotent."""
-        if self._f is None or self._out is None:
+        if self._f is None:
             self._closed = True
             return
-        f, out, self._f, self._out, self._closed = self._f, self._out, None, None, True
+        f, self._f, self._out, self._closed = self._f, None, None, True
         try:
-            out.stop()
+            f.flush()
         finally:
             f.close()
 
@@ -361,15 +349,14 @@ class SessionMcapWriter:
             raise RecorderError(f"{self.path}: session writer is {state}")
         return self._f
 
-    def _thread(self) -> _ChunkThread:
+    def _out_file(self) -> _ChunkFile:
         self._file()
         if self._out is None:
             raise RecorderError(f"{self.path}: session writer is not open")
-        self._out.check()
         return self._out
 
     def _emit(self, data: bytes) -> None:
-        self._thread().write(data)
+        self._out_file().write(data)
 
     def _reset_pending(self) -> None:
         self._pending = PendingChunk()
@@ -433,7 +420,7 @@ class SessionMcapWriter:
         """Compress the pending messages into a Chunk, write it and its MessageIndex records."""
         if not self._pending:
             return
-        self._thread().chunk(self._pending)
+        self._out_file().chunk(self._pending)
         self._reset_pending()
 
     def _summary(self, position: int, chunk_indexes: Sequence[ChunkIndex]) -> bytes:
@@ -449,14 +436,12 @@ class SessionMcapWriter:
         )
 
 
-class _ChunkThread:
-    """The writer's thread: encodes (zstd, CRC) the chunks handed to it, writes them and the
-    other records in order and hashes (sha256) everything written; a flush returns once all of
-    it is in the OS and the stage ``mcap-chunk`` was reached, and the thread then makes the
-    file durable (``fdatasync``, coalesced) while the simulation goes on. So chunks cut between
-    flushes are compressed beside the simulation (zstd, hashing and I/O release the GIL), the
-    disk wait overlaps it, the final fsync has little left to do and the file is never re-read
-    for its checksum. The records reach the file in the order given: the same bytes as inline."""
+class _ChunkFile:
+    """The file side of the writer: encodes (zstd, CRC) the chunks handed to it, writes them
+    and the other records in order and hashes (sha256) everything written, so the file is
+    never re-read for its checksum; `flushed` hands it all to the OS and reaches the stage
+    ``mcap-chunk``. (A thread doing this beside the simulation was measured slower on two
+    cores, the GIL going back and forth, and no faster on one.)"""
 
     def __init__(
         self, f: IO[bytes], compressor: zstandard.ZstdCompressor, path: Path, faults: Faults
@@ -465,80 +450,23 @@ class _ChunkThread:
         self.position = 0
         self.chunk_indexes: list[ChunkIndex] = []
         self.sha = hashlib.sha256()
-        self._error: OSError | None = None
-        self._in_os = threading.Semaphore(0)  # released once per flush handled
-        self._queue: queue.SimpleQueue[bytes | PendingChunk | None] = queue.SimpleQueue()
-        self._thread = threading.Thread(target=self._run, name="mcap-writer", daemon=True)
-        self._thread.start()
 
     def write(self, data: bytes) -> None:
-        """Write serialised records after everything given before."""
-        if data:
-            self._queue.put(data)
-
-    def chunk(self, pending: PendingChunk) -> None:
-        """Encode `pending` as a Chunk (+ MessageIndex records) and write it."""
-        self._queue.put(pending)
-
-    def flushed(self) -> None:
-        """Everything given so far goes to the OS, then the stage is reached, then this
-        returns; the disk sync follows."""
-        self._queue.put(b"")  # empty: a flush (`write` never queues empty data)
-        self._in_os.acquire()
-
-    def check(self) -> None:
-        """Raise the first write error of the thread (as a RecorderError)."""
-        if self._error is not None:
-            raise RecorderError(f"{self._path}: cannot write the file: {self._error}")
-
-    def finish(self) -> None:
-        """Wait until everything given is written, then raise any write error."""
-        self.stop()
-        if self._error is not None:
-            raise self._error
-
-    def stop(self) -> None:
-        """End the thread after what it was given."""
-        if self._thread.is_alive():
-            self._queue.put(None)
-            self._thread.join()
-
-    def _run(self) -> None:
-        get, sync = self._queue.get, False
-        while (item := get()) is not None:
-            try:
-                if self._error is not None:
-                    pass  # drain after an error
-                elif isinstance(item, PendingChunk):
-                    data, index = item.encode(self._zstd, self.position)
-                    self._write(data)
-                    self.chunk_indexes.append(index)
-                elif item:
-                    self._write(item)
-                else:  # a flush
-                    self._f.flush()
-                    self._faults.reach(Stage.MCAP_CHUNK, self._path)
-                    sync = True
-            except OSError as err:
-                self._error = err
-            finally:
-                if isinstance(item, bytes) and not item:
-                    self._in_os.release()
-            if sync and self._error is None and self._queue.empty():
-                sync = False
-                try:
-                    os.fdatasync(self._f.fileno())
-                except OSError as err:
-                    self._error = err
-        try:
-            self._f.flush()
-        except OSError as err:
-            self._error = self._error or err
-
-    def _write(self, data: bytes) -> None:
+        """Write serialised records after everything written before."""
         self._f.write(data)
         self.sha.update(data)
         self.position += len(data)
+
+    def chunk(self, pending: PendingChunk) -> None:
+        """Encode `pending` as a Chunk (+ MessageIndex records) and write it."""
+        data, index = pending.encode(self._zstd, self.position)
+        self.write(data)
+        self.chunk_indexes.append(index)
+
+    def flushed(self) -> None:
+        """Everything written goes to the OS, then the stage is reached."""
+        self._f.flush()
+        self._faults.reach(Stage.MCAP_CHUNK, self._path)
 
 
 class _MessageBatch:
