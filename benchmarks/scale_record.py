@@ -68,12 +68,15 @@ def run(sessions: int, duration: float, jobs: int) -> None:
     print(f"{sessions} sessions x {duration:g} s (cup/none), cores: {os.cpu_count()}")
     print(f"process --jobs 1      {t1:7.1f} s   ({sessions / t1:5.1f} sessions/s)")
     print(f"process --jobs {jobs}      {tn:7.1f} s   ({sessions / tn:5.1f} sessions/s)")
-    verdict = "PASS" if efficiency >= TARGET_EFFICIENCY else "FAIL"
-    print(f"parallel efficiency   {efficiency:7.2f}   target >= {TARGET_EFFICIENCY}: {verdict}")
     if tray is not None:
         print(f"ray --jobs {jobs}          {tray:7.1f} s   ({sessions / tray:5.1f} sessions/s)")
         print(f"ray vs process        {tn / tray:7.2f}   (same jobs; Ray start-up included)")
     print(f"outputs byte-identical: {same}")
+    verdict = "PASS" if efficiency >= TARGET_EFFICIENCY and same else "FAIL"
+    print(
+        f"parallel efficiency --jobs {jobs} vs 1 = {efficiency:.2f}"
+        f" (target >= {TARGET_EFFICIENCY}, outputs identical): {verdict}"
+    )
 
 
 if __name__ == "__main__":
