@@ -3,9 +3,17 @@
 Layout and crash safety (docs/format.md): each session's MCAP is written to
 ``sessions/<id>.mcap`` and flushed every simulated second; its ``tables/steps/<id>.parquet`` is
 written atomically when it completes. The parent process then, in session order, atomically
-rewrites ``tables/{sessions,corrections,plans}.parquet`` and ``dataset.json``, which lists only
+rewrites ``tables/{sessions,corrections,plans}.parquet`` and the manifest, which lists only
 completed files (with their sha256). A killed recorder therefore leaves a manifest that names no
 partial file, and every flushed second of the interrupted MCAP readable.
+
+Commit cadence: after each of the first `EVERY_SESSION_UNTIL` sessions, then whenever the
+sessions completed since the last commit reach 1/`COMMIT_FRACTION` of those committed, and
+after the last. Each commit rewrites tables of every session so far, so committing after
+every session would cost time quadratic in the run; this cadence keeps the total linear
+(about `COMMIT_FRACTION` rewrites of the whole run) while a kill loses from the manifest at
+most that fraction of a large run (the lost sessions' complete files stay on disk, unlisted).
+The cadence depends only on the session count, so outputs do not depend on timing.
 
 Sessions run on an executor (a local process pool of ``jobs`` by default, or Ray); results
 are committed in session order and no output depends on scheduling, so ``--jobs 1``,
@@ -18,7 +26,7 @@ import shutil
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 from phri_data.errors import ConfigError, RecorderError
 from phri_data.executors import make_executor
@@ -30,6 +38,11 @@ from phri_data.store.dataset_tables import write_dataset_tables
 from phri_data.store.manifest import sha256_file, write_manifest
 
 ProgressCallback = Callable[[int, int], None]
+
+EVERY_SESSION_UNTIL: Final = 64
+"""Sessions up to this count are committed one by one."""
+COMMIT_FRACTION: Final = 16
+"""Beyond them, a commit once the uncommitted sessions reach 1/16 of the committed ones."""
 
 
 @dataclass
@@ -96,11 +109,19 @@ def record_dataset(
     done = 0
     for outcomes in runner.map_ordered(record_campaign_task, tasks):
         for outcome in outcomes:
-            committer.commit(outcome)
+            committer.add(outcome)
             done += 1
+            if done == total or _commit_due(done, committer.committed):
+                committer.commit()
             if progress:
                 progress(done, total)
     return RecordResult(out_dir=out_dir, session_ids=ids, rows=committer.rows)
+
+
+def _commit_due(done: int, committed: int) -> bool:
+    """Whether `done` completed sessions, `committed` of them in the manifest, call for a
+    commit (module docstring: commit cadence)."""
+    return done <= EVERY_SESSION_UNTIL or (done - committed) * COMMIT_FRACTION >= committed
 
 
 def record_campaign_task(
@@ -125,7 +146,8 @@ def _validate_names(sessions: Sequence[SessionConfig]) -> None:
 
 
 class _Committer:
-    """Appends completed sessions to the dataset tables and manifest, in order."""
+    """Appends completed sessions (`add`) to the dataset tables and manifest (`commit`), in
+    order."""
 
     def __init__(
         self, out_dir: Path, name: str, generator: list[dict[str, Any]], faults: Faults
@@ -139,14 +161,20 @@ class _Committer:
         self.corrections: list[dict[str, Any]] = []
         self.plans: list[dict[str, Any]] = []
         self.files: dict[str, str] = {}
+        self.committed = 0
+        """Sessions the manifest on disk lists."""
 
-    def commit(self, outcome: SessionOutcome) -> None:
+    def add(self, outcome: SessionOutcome) -> None:
         if outcome.error:
+            if self.committed < len(self.rows):  # keep what completed before the failure
+                self.commit()
             raise RecorderError(outcome.error)
         self.rows.append(outcome.summary)
         self.corrections.extend(outcome.corrections)
         self.plans.extend(outcome.plans)
         self.files.update(outcome.files)
+
+    def commit(self) -> None:
         table_files = write_dataset_tables(
             self.out_dir, self.rows, self.corrections, self.plans, self.faults
         )
@@ -161,3 +189,4 @@ class _Committer:
             provenance=self.provenance,
             faults=self.faults,
         )
+        self.committed = len(self.rows)
