@@ -11,9 +11,9 @@ routine asks at a point that differs from the last one evaluated, as `ScalarFunc
 with `numpy.array_equal`), the same stopping rules (``maxiter`` iterations, more than ``maxfun``
 evaluations checked at each new iteration, ``ftol`` as ``factr = ftol / eps``, ``gtol`` 1e-5,
 10 corrections, 20 line-search steps). `tests/planning/test_lbfgsb.py` checks it against
-`minimize` bit for bit. Where that routine is not importable or takes other arguments (another
-scipy), or a variable is fixed (lower = upper bound, which `minimize` removes first), it falls
-back to `minimize` itself.
+`minimize` bit for bit. Where scipy is not a release it was checked on (`CHECKED_SCIPY`), that
+routine is not importable or takes other arguments, or a variable is fixed (lower = upper
+bound, which `minimize` removes first), it falls back to `minimize` itself.
 """
 
 from __future__ import annotations
@@ -26,9 +26,17 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import Bounds, minimize
 
+CHECKED_SCIPY = ("1.17.",)
+"""scipy releases whose private L-BFGS-B binding and task codes the direct loop was checked
+against (`tests/planning/test_lbfgsb.py`); any other release uses `minimize`."""
+
 try:  # scipy's private binding; absent or different elsewhere: `minimize` is used
+    from scipy import __version__ as _scipy_version
     from scipy.optimize import _lbfgsb
     from scipy.optimize._lbfgsb_py import status_messages, task_messages
+
+    if not _scipy_version.startswith(CHECKED_SCIPY):
+        _lbfgsb = None
 except ImportError:  # pragma: no cover - depends on the installed scipy
     _lbfgsb = None
 

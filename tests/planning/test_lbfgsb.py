@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy.optimize import Bounds
 
+from phri_data.planning import lbfgsb
 from phri_data.planning.lbfgsb import run_lbfgsb
 from phri_data.planning.optimizer import TrajectoryOptimizer
 from phri_data.planning.study_planner import StudyPlanner
@@ -33,6 +34,14 @@ def _problems(name: str) -> list[tuple[object, np.ndarray, Bounds | None]]:
             fun = opt._objective(theta, xi.copy(), smoothing, name == "table")
             out += [(fun, x0, Bounds(lo, hi)), (fun, x0, box), (fun, x0, None)]
     return out
+
+
+def test_the_direct_loop_runs_on_the_locked_scipy() -> None:
+    """Otherwise the comparisons below would compare `minimize` with itself."""
+    import scipy
+
+    assert scipy.__version__.startswith(lbfgsb.CHECKED_SCIPY)
+    assert lbfgsb._lbfgsb is not None
 
 
 @pytest.mark.parametrize("name", ["cup", "table", "laptop"])
