@@ -210,11 +210,10 @@ class HandPredictor:
             x = np.array(kf.x[:, 0])
             dot = np.dot  # the same BLAS products as ``a @ x + gain @ z[j]``, less dispatch
             for j, z_j in enumerate(z[i:], start=i):
-                x = dot(a, x)
+                x = dot(a, x, out=xs[j])  # written in place: row j is x_j
                 x += dot(gain, z_j)
-                xs[j] = x
             ps[i:] = kf.P
-            kf.x = x.reshape(9, 1)
+            kf.x = x.copy().reshape(9, 1)
         p_cov = ps[:, _POS_ROWS, POS_IDX]
         covs = 0.5 * (p_cov + p_cov.transpose(0, 2, 1))
         hor = (xs @ self._horizon_map.T).reshape(k, self.horizon_steps, 3)

@@ -232,7 +232,7 @@ class RationalHuman:
         wr = (sign * gain) * (self._k6 * err) + gain * (
             self._d6 * (sampler.velocity_of(t_c, r_rows) - vw)
         )
-        wr += self._noise(n_c, float(dt.mean()), rng)
+        wr += self._noise(n_c, float(np.add.reduce(dt) / n), rng)  # dt.mean(), bit for bit
         # bound |F| <= max_force_N and |τ| <= max_torque_Nm, then apply the contact envelope
         wr3 = wr.reshape(n_c, 2, 3)
         norms = np.sqrt(np.einsum("nij,nij->ni", wr3, wr3))

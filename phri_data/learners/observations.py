@@ -48,7 +48,7 @@ def interaction_sample(
     wrench_ee_N: Array,
 ) -> Observation:
     """One block's Observation: τ_H (N, 7) and wrench (N, 6) over it, the state at its end."""
-    tau = clean_torque(np.asarray(tau_human_Nm, dtype=np.float64).mean(axis=0))
+    tau = clean_torque(_block_mean(tau_human_Nm))
     return Observation(
         t_s=float(t_end_s),
         q_rad=np.asarray(q_end_rad, dtype=np.float64),
@@ -56,8 +56,16 @@ def interaction_sample(
         tau_human_Nm=tau,
         interacting=bool(np.any(tau != 0.0)),
         ee_pos_world_m=np.asarray(ee_pos_end_world_m, dtype=np.float64),
-        wrench_ee_N=np.asarray(wrench_ee_N, dtype=np.float64).mean(axis=0),
+        wrench_ee_N=_block_mean(wrench_ee_N),
     )
+
+
+def _block_mean(rows: Array) -> Array:
+    """Column means of rows (N, C): ``rows.mean(axis=0)`` as numpy computes it (the same
+    pairwise sum divided by N, bit for bit), without its Python-level wrapper."""
+    a = np.asarray(rows, dtype=np.float64)
+    out: Array = np.add.reduce(a, axis=0) / a.shape[0]
+    return out
 
 
 def interaction_samples(steps: StepBlock, block_steps: int = 100) -> list[Observation]:

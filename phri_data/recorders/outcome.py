@@ -3,7 +3,8 @@ campaign of one), write its MCAP + steps table, summarise."""
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
+import hashlib
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -11,11 +12,16 @@ from typing import TYPE_CHECKING, Any
 from phri_data.errors import PhriDataError
 from phri_data.faults import NO_FAULTS, Faults
 from phri_data.recorders.config import SessionConfig
+from phri_data.schema.records import StepBlock
+from phri_data.store.atomic import atomic_path
 from phri_data.store.dataset_tables import correction_rows, plan_rows
-from phri_data.store.tables import steps_table, write_parquet_sha256
+from phri_data.store.tables import parquet_bytes, steps_table
 
 if TYPE_CHECKING:
+    import pyarrow as pa
+
     from phri_data.learners import Learner
+    from phri_data.recorders.session import SessionRun
 
 
 @dataclass(frozen=True)
@@ -66,15 +72,21 @@ def record_session(
     mcap_rel = f"sessions/{sid}.mcap"
     steps_rel = f"tables/steps/{sid}.parquet"
     try:
-        run = run_session(config, dataset_dir / mcap_rel, faults, learner)
-        trace = run.trace
-        if trace is None:
-            raise PhriDataError(f"session {sid}: the loop produced no trace")
-        table = steps_table(sid, run.steps)
-        # the steps table is encoded, written and fsynced in a thread while the summary is
-        # computed here (its disk wait overlaps that work, its encoding too on a second core)
+        # The steps table is encoded in memory in a thread from the end of the loop on (beside
+        # the MCAP's final chunk and fsync), then written and fsynced there once the MCAP is
+        # closed (the mcap-closed stage still comes first) while the summary is computed here.
         with ThreadPoolExecutor(1, thread_name_prefix="steps-table") as pool:
-            steps_sha = pool.submit(write_parquet_sha256, dataset_dir / steps_rel, table, faults)
+            encoded: list[Future[pa.Buffer]] = []
+
+            def encode(run: SessionRun) -> None:
+                encoded.append(pool.submit(_steps_parquet, sid, run.steps))
+
+            run = run_session(config, dataset_dir / mcap_rel, faults, learner, encode)
+            trace = run.trace
+            if trace is None:
+                raise PhriDataError(f"session {sid}: the loop produced no trace")
+            # one worker: this runs after the encoding, in order
+            steps_sha = pool.submit(_write_steps, dataset_dir / steps_rel, encoded[0], faults)
             fill_correction_forces(trace, run.steps)
             summary = session_summary(run.setup, trace, run.steps, run.q_final)
             files = {mcap_rel: run.mcap_sha256, steps_rel: steps_sha.result()}
@@ -88,3 +100,16 @@ def record_session(
         files=files,
     )
     return outcome, run.setup.learner
+
+
+def _steps_parquet(session_id: str, steps: list[StepBlock]) -> pa.Buffer:
+    """The session's steps table encoded as its Parquet file (`parquet_bytes`), in memory."""
+    return parquet_bytes(steps_table(session_id, steps))
+
+
+def _write_steps(path: Path, encoded: Future[pa.Buffer], faults: Faults) -> str:
+    """Write the encoded steps table atomically (`write_parquet_sha256`'s stages); its sha256."""
+    data = encoded.result()
+    with atomic_path(path, make_parents=True, faults=faults) as tmp, tmp.open("wb") as f:
+        f.write(data)
+    return hashlib.sha256(data).hexdigest()

@@ -18,6 +18,7 @@ Nothing reads the wall clock: the same SessionConfig gives byte-identical output
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -64,23 +65,34 @@ def run_session(
     mcap_path: Path | None,
     faults: Faults = NO_FAULTS,
     learner: Learner | None = None,
+    before_close: Callable[[SessionRun], None] | None = None,
 ) -> SessionRun:
     """Simulate one session, writing its MCAP to `mcap_path` (None: write nothing, e.g. for a
     closed-loop evaluation; the hand stream, which only the MCAP holds, is then not simulated);
     returns the in-memory record. ``faults``: `phri_data.faults`. ``learner``: the previous
-    episode's (`build_session`); the run's is ``run.setup.learner``."""
+    episode's (`build_session`); the run's is ``run.setup.learner``. ``before_close`` is called
+    with the run (no ``mcap_sha256`` yet) once the loop is done, before the MCAP's final chunk,
+    summary and fsync (e.g. to start encoding the steps table meanwhile); it must write
+    nothing."""
     setup = build_session(config, learner)
     loop = _Loop(setup)
-    digest = ""
     if mcap_path is None:
         loop.run(NullSink(), with_hand=False)
-    else:
-        with setup.open_writer(mcap_path, faults) as writer:
-            loop.run(writer, with_hand=True)
-        digest = writer.sha256
-    return SessionRun(
-        setup=setup, steps=loop.steps, trace=loop.trace, q_final=loop.q_final, mcap_sha256=digest
-    )
+        run = _run_of(setup, loop)
+        if before_close is not None:
+            before_close(run)
+        return run
+    with setup.open_writer(mcap_path, faults) as writer:
+        loop.run(writer, with_hand=True)
+        run = _run_of(setup, loop)
+        if before_close is not None:
+            before_close(run)
+    run.mcap_sha256 = writer.sha256
+    return run
+
+
+def _run_of(setup: SessionSetup, loop: _Loop) -> SessionRun:
+    return SessionRun(setup=setup, steps=loop.steps, trace=loop.trace, q_final=loop.q_final)
 
 
 class _Loop:

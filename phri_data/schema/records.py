@@ -9,9 +9,10 @@ Frames: ``world`` is the robot base frame (z up). Quaternions are (x, y, z, w).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
 from dataclasses import dataclass, field, fields
-from typing import Any, Final, TypeVar
+from functools import cache
+from typing import Any, Final, TypeVar, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -150,22 +151,30 @@ def check_arrays(record: object, where: str = "") -> None:
     name = type(record).__name__
     lead: tuple[int, ...] = (len(record),) if isinstance(record, StepBlock | HandBlock) else ()
     prefix = f"{where}: " if where else ""
-    for f in fields(record):  # type: ignore[arg-type]
-        dims = f.metadata.get(SHAPE_KEY)
-        if dims is None:
-            continue
-        a = np.asarray(getattr(record, f.name))
+    for f_name, dims, is_i64 in _array_fields(cast(Hashable, type(record))):
+        a = np.asarray(getattr(record, f_name))
         want = (*lead, *dims)
         fits = zip(want, a.shape, strict=False)
         if a.ndim != len(want) or any(w is not None and w != d for w, d in fits):
             shown = ", ".join("*" if w is None else str(w) for w in want)
             shown = f"({shown},)" if len(want) == 1 else f"({shown})"
-            raise SchemaError(f"{prefix}{name}.{f.name} must have shape {shown}, got {a.shape}")
-        if f.type == "I64" and a.dtype.kind not in "iu":
-            raise SchemaError(f"{prefix}{name}.{f.name} must be int64 ns, got dtype {a.dtype}")
+            raise SchemaError(f"{prefix}{name}.{f_name} must have shape {shown}, got {a.shape}")
+        if is_i64 and a.dtype.kind not in "iu":
+            raise SchemaError(f"{prefix}{name}.{f_name} must be int64 ns, got dtype {a.dtype}")
         if a.dtype.kind == "f" and not np.isfinite(a).all():
             bad = tuple(int(i) for i in np.argwhere(~np.isfinite(a))[0])
-            raise SchemaError(f"{prefix}{name}.{f.name}{list(bad)} = {a[bad]} is not finite")
+            raise SchemaError(f"{prefix}{name}.{f_name}{list(bad)} = {a[bad]} is not finite")
+
+
+@cache
+def _array_fields(cls: Any) -> tuple[tuple[str, tuple[int | None, ...], bool], ...]:
+    """(name, shape metadata, is I64) of each array field of a record class (a pure function of
+    the class, memoised: `check_arrays` runs once per written block)."""
+    return tuple(
+        (f.name, tuple(f.metadata[SHAPE_KEY]), f.type == "I64")
+        for f in fields(cls)
+        if f.metadata.get(SHAPE_KEY) is not None
+    )
 
 
 BlockT = TypeVar("BlockT", "StepBlock", "HandBlock")
