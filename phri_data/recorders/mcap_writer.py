@@ -436,6 +436,10 @@ class SessionMcapWriter:
         )
 
 
+_ADVISE = getattr(os, "posix_fadvise", None)
+_DONTNEED = getattr(os, "POSIX_FADV_DONTNEED", 0)
+
+
 class _ChunkFile:
     """The file side of the writer: encodes (zstd, CRC) the chunks handed to it, writes them
     and the other records in order and hashes (sha256) everything written, so the file is
@@ -450,6 +454,7 @@ class _ChunkFile:
         self.position = 0
         self.chunk_indexes: list[ChunkIndex] = []
         self.sha = hashlib.sha256()
+        self._synced = 0  # bytes handed to the OS' writeback so far
 
     def write(self, data: bytes) -> None:
         """Write serialised records after everything written before."""
@@ -466,6 +471,11 @@ class _ChunkFile:
     def flushed(self) -> None:
         """Everything written goes to the OS, then the stage is reached."""
         self._f.flush()
+        # start the writeback of what was just written (not waited for; those pages are dirty,
+        # so they stay cached): the fsync at close then has about one second's data left
+        if _ADVISE is not None:  # POSIX_FADV_DONTNEED starts it on Linux; absent on macOS
+            _ADVISE(self._f.fileno(), self._synced, self.position - self._synced, _DONTNEED)
+            self._synced = self.position
         self._faults.reach(Stage.MCAP_CHUNK, self._path)
 
 
