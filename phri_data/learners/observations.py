@@ -54,7 +54,7 @@ def interaction_sample(
         q_rad=np.asarray(q_end_rad, dtype=np.float64),
         qd_rad_s=np.asarray(qd_end_rad_s, dtype=np.float64),
         tau_human_Nm=tau,
-        interacting=bool(np.any(tau != 0.0)),
+        interacting=bool(np.count_nonzero(tau)),  # any component != 0
         ee_pos_world_m=np.asarray(ee_pos_end_world_m, dtype=np.float64),
         wrench_ee_N=_block_mean(wrench_ee_N),
     )
