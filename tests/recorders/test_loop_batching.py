@@ -12,6 +12,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from phri_data.errors import PlanningError
+from phri_data.faults import Faults
 from phri_data.planning.interpolation import SampledReference, WaypointInterpolator
 from phri_data.recorders.config import RecordConfig
 from phri_data.recorders.outcome import record_session
@@ -129,3 +130,23 @@ def test_recorded_files_match_their_hashes_and_the_run(tmp_path: Path) -> None:
     for name in ("t_ns", "q_rad", "tau_cmd_Nm", "ee_quat_world_xyzw", "tau_human_Nm"):
         np.testing.assert_array_equal(getattr(steps, name), getattr(run.steps[0], name))
     assert len(steps) == 2000
+
+
+def test_steps_table_is_written_only_after_the_mcap_is_closed(tmp_path: Path) -> None:
+    """The steps table is encoded beside the MCAP's close but reaches the disk after it: the
+    stages run every mcap-chunk, mcap-closed, then the table's tmp-written, before-rename and
+    after-rename, and the files are complete and hashed."""
+    cfg = RecordConfig(task="cup", learner="none", human="rational", duration_s=3.0)
+    config = cfg.session_configs()[0]
+    (tmp_path / "ds" / "sessions").mkdir(parents=True)
+    log = tmp_path / "stages.log"
+    outcome, _ = record_session(config, tmp_path / "ds", Faults(log=log))
+    assert not outcome.error
+    stages = [line.split(" ", 1) for line in log.read_text().splitlines()]
+    names = [s for s, _ in stages]
+    closed = names.index("mcap-closed")
+    assert set(names[:closed]) == {"mcap-chunk"} and names.count("mcap-chunk") >= 3
+    assert names[closed + 1 :] == ["tmp-written", "before-rename", "after-rename"]
+    assert all(p.endswith(".parquet") for _, p in stages[closed + 1 :])
+    for rel, digest in outcome.files.items():
+        assert hashlib.sha256((tmp_path / "ds" / rel).read_bytes()).hexdigest() == digest
