@@ -54,14 +54,9 @@ from phri_data.datasets.reader import open_dataset
 from phri_data.datasets.sql import run_query
 from phri_data.schema.sessions import SESSIONS_SCHEMA
 from phri_data.store.dataset_tables import CORRECTIONS_TABLE, PLANS_TABLE, SESSIONS_TABLE
-from phri_data.store.manifest import (
-    FILE_TABLE,
-    FILE_TABLE_SCHEMA,
-    MANIFEST_NAME,
-    FileTable,
-    Manifest,
-    sha256_file,
-)
+from phri_data.store.file_table import FILE_TABLE_SCHEMA, FileTable
+from phri_data.store.manifest import Manifest, sha256_file
+from phri_data.store.paths import FILE_TABLE, MANIFEST_NAME
 from phri_data.store.tables import CORRECTIONS_SCHEMA, PLANS_SCHEMA, STEPS_SCHEMA, write_parquet
 
 TASKS = ("cup", "table", "laptop", "human", "transport", "reach")

@@ -21,7 +21,7 @@ import pyarrow.compute as pc
 from phri_data.datasets.reader import open_intact
 from phri_data.datasets.sql import aligned_lines
 from phri_data.provenance import describe
-from phri_data.store.manifest import total_bytes
+from phri_data.store.file_table import total_bytes
 
 
 @dataclass(frozen=True)

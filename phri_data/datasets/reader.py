@@ -56,7 +56,8 @@ from phri_data.errors import ConfigError, DatasetError, PhriDataError
 from phri_data.recorders.config import SessionConfig, session_config_from_dict
 from phri_data.schema.records import StepBlock
 from phri_data.store.dataset_tables import SESSIONS_TABLE
-from phri_data.store.manifest import MANIFEST_NAME, Manifest, dataset_path, read_manifest
+from phri_data.store.manifest import Manifest, read_manifest
+from phri_data.store.paths import MANIFEST_NAME, dataset_path
 from phri_data.store.tables import (
     STEPS_SCHEMA,
     check_session_id,

@@ -31,7 +31,8 @@ import pyarrow as pa
 from phri_data.datasets.integrity.checks import ROW_TABLES, STEPS_DIR
 from phri_data.datasets.reader import open_intact
 from phri_data.errors import DatasetError
-from phri_data.store.manifest import FILE_TABLE, MANIFEST_NAME, FileEntry, count_under
+from phri_data.store.file_table import FileEntry, count_under
+from phri_data.store.paths import FILE_TABLE, MANIFEST_NAME
 
 EFFORT_PER_LEARNER_AND_TASK = (
     "SELECT learner, task, count(*) AS sessions, avg(effort_l2_Nm) AS mean_effort_l2_Nm "

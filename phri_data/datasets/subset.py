@@ -28,7 +28,9 @@ from phri_data.datasets.reader import Dataset
 from phri_data.errors import ConfigError, DatasetError
 from phri_data.faults import NO_FAULTS, Faults, Stage
 from phri_data.store.atomic import fsync_dir, temporary_path
-from phri_data.store.manifest import MANIFEST_NAME, FileEntry, write_manifest
+from phri_data.store.file_table import FileEntry
+from phri_data.store.manifest import write_manifest
+from phri_data.store.paths import MANIFEST_NAME
 from phri_data.store.tables import write_parquet
 
 ProgressCallback = Callable[[int, int], None]

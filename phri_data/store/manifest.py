@@ -35,16 +35,12 @@ import json
 import os
 import re
 from collections import Counter
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import cached_property
-from pathlib import Path, PurePosixPath, PureWindowsPath
+from pathlib import Path, PurePosixPath
 from typing import Any, Final
 
-import numpy as np
 import pyarrow as pa
-import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
 from phri_data import __version__
 from phri_data.errors import DatasetError
@@ -53,24 +49,24 @@ from phri_data.provenance import FIELD as PROVENANCE
 from phri_data.provenance import provenance_problem
 from phri_data.schema.records import FORMAT_VERSION
 from phri_data.store.atomic import atomic_write_bytes, is_temporary
+from phri_data.store.file_table import (
+    FILE_TABLE_SCHEMA,
+    FileEntry,
+    parquet_file_table,
+    parse_file_table,
+)
+from phri_data.store.paths import (
+    FILE_TABLE,
+    MANIFEST_NAME,
+    check_relative_path,
+    dataset_path,
+    session_of,
+)
 from phri_data.store.tables import write_parquet
 
-MANIFEST_NAME: Final = "dataset.json"
-FILE_TABLE: Final = "tables/files.parquet"
-"""The file table (module docstring); like ``dataset.json`` itself it lists no entry of its own."""
 LEGACY_MAJOR: Final = 1
 """Format major version whose ``dataset.json`` holds the session and file lists itself."""
 CREATED_BY: Final = f"phri-data {__version__}"
-FILE_TABLE_SCHEMA: Final = pa.schema(
-    [
-        ("session_id", pa.string()),
-        ("path", pa.string()),
-        ("bytes", pa.int64()),
-        ("sha256", pa.binary(32)),
-    ]
-)
-"""session_id: a listed session (``path`` null) or the owner of a file (null: dataset-wide);
-path: dataset-relative POSIX path; bytes: size; sha256: the 32-byte digest."""
 HEAD_KEYS: Final = frozenset(
     {"format_version", "name", "created_by", "generator", PROVENANCE}
     | {"session_count", "file_count", "file_table"}
@@ -78,94 +74,8 @@ HEAD_KEYS: Final = frozenset(
 LEGACY_KEYS: Final = frozenset(
     {"format_version", "name", "created_by", "generator", PROVENANCE, "sessions", "files"}
 )
-_INDEX_AFTER: Final = 8
-"""Lookups in a `FileTable` answered by a column scan before it builds its path index."""
 _SEMVER: Final = re.compile(r"^(0|[1-9]\d*)\.(0|[1-9]\d*)\.(0|[1-9]\d*)$")
 _SHA256: Final = re.compile(r"^[0-9a-f]{64}$")
-_SESSION_FILE: Final = re.compile(r"^(?:sessions/(.+)\.mcap|tables/steps/(.+)\.parquet)$")
-_STEPS: Final = "tables/steps/"
-_PLAIN_PATH: Final = r"^[A-Za-z0-9_][A-Za-z0-9_.-]*(/[A-Za-z0-9_][A-Za-z0-9_.-]*)*$"
-"""Paths that pass `check_relative_path` for sure (checked vectorised; others one by one)."""
-_SESSION_ID: Final = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
-
-
-@dataclass(frozen=True)
-class FileEntry:
-    """Checksum (64 lowercase hex) and size (bytes) of one dataset file."""
-
-    sha256: str
-    bytes: int
-
-
-class FileTable(Mapping[str, FileEntry]):
-    """The listed files as a read-only mapping path -> `FileEntry`, backed by Arrow columns.
-
-    Sums and prefix counts are vectorised (`total_bytes`, `count_under`); the path index is built
-    on the first lookup only (what `verify`, `merge` and `split` need, not `info` or `sql`).
-    """
-
-    def __init__(self, paths: pa.Array, sizes: pa.Array, digests: pa.Array) -> None:
-        self.paths, self.sizes, self.digests = paths, sizes, digests
-        self._lookups = 0
-
-    @cached_property
-    def _entries(self) -> dict[str, FileEntry]:
-        return {
-            p: FileEntry(d.hex(), s)
-            for p, s, d in zip(
-                self.paths.to_pylist(),
-                self.sizes.to_pylist(),
-                self.digests.to_pylist(),
-                strict=True,
-            )
-        }
-
-    def __getitem__(self, rel: str) -> FileEntry:
-        if "_entries" in self.__dict__ or self._lookups >= _INDEX_AFTER:
-            return self._entries[rel]
-        self._lookups += 1  # a few lookups (open_dataset's) scan the column instead
-        i = pc.index(self.paths, rel).as_py()
-        if i < 0:
-            raise KeyError(rel)
-        return FileEntry(self.digests[i].as_py().hex(), self.sizes[i].as_py())
-
-    def __contains__(self, rel: object) -> bool:
-        if not isinstance(rel, str):
-            return False
-        try:
-            self[rel]
-        except KeyError:
-            return False
-        return True
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._entries)
-
-    def __len__(self) -> int:
-        return len(self.paths)
-
-    def total_bytes(self, suffix: str = "") -> int:
-        """Summed size of the files whose path ends with ``suffix``."""
-        sizes = self.sizes if not suffix else self.sizes.filter(pc.ends_with(self.paths, suffix))
-        return int(pc.sum(sizes).as_py() or 0)
-
-    def count_under(self, prefix: str) -> int:
-        """How many paths start with ``prefix``."""
-        return int(pc.sum(pc.starts_with(self.paths, prefix)).as_py() or 0)
-
-
-def total_bytes(files: Mapping[str, FileEntry], suffix: str = "") -> int:
-    """Summed size (bytes) of the listed files whose path ends with ``suffix``."""
-    if isinstance(files, FileTable):
-        return files.total_bytes(suffix)
-    return sum(e.bytes for rel, e in files.items() if rel.endswith(suffix))
-
-
-def count_under(files: Mapping[str, FileEntry], prefix: str) -> int:
-    """How many listed paths start with ``prefix``."""
-    if isinstance(files, FileTable):
-        return files.count_under(prefix)
-    return sum(rel.startswith(prefix) for rel in files)
 
 
 @dataclass(frozen=True)
@@ -234,12 +144,6 @@ def major_of(version: str) -> int:
     return -1 if m is None else int(m.group(1))
 
 
-def session_of(rel: str) -> str | None:
-    """The session id of a per-session file path (MCAP or steps table), else None."""
-    m = _SESSION_FILE.match(rel)
-    return None if m is None else (m.group(1) or m.group(2))
-
-
 def sha256_file(path: str | os.PathLike[str], chunk_bytes: int = 1 << 20) -> str:
     """Hex SHA-256 of a file, read in ``chunk_bytes`` pieces."""
     h = hashlib.sha256()
@@ -250,31 +154,6 @@ def sha256_file(path: str | os.PathLike[str], chunk_bytes: int = 1 << 20) -> str
     except OSError as err:
         raise DatasetError(f"{path}: cannot read for checksum: {err}") from err
     return h.hexdigest()
-
-
-def check_relative_path(rel: str, where: str = MANIFEST_NAME) -> str:
-    """Return ``rel`` if it is a normalised relative POSIX path inside the dataset."""
-    posix, win = PurePosixPath(rel), PureWindowsPath(rel)
-    if not rel or posix.is_absolute() or win.drive or win.root or "\\" in rel:
-        raise DatasetError(f"{where}: file path {rel!r} must be relative (POSIX, no drive)")
-    if ".." in posix.parts or posix.as_posix() != rel or rel.startswith("./"):
-        raise DatasetError(f"{where}: file path {rel!r} must be normalised and stay inside")
-    return rel
-
-
-def dataset_path(dataset_dir: str | os.PathLike[str], rel: str, where: str = MANIFEST_NAME) -> Path:
-    """``dataset_dir / rel`` for a manifest path, refusing one that leaves the dataset: not
-    normalised or absolute (`check_relative_path`), or resolving outside it through a symlink."""
-    check_relative_path(rel, where)
-    root = Path(dataset_dir)
-    path = root / rel
-    try:
-        inside = path.resolve().is_relative_to(root.resolve())
-    except (OSError, RuntimeError) as err:  # e.g. a symlink loop
-        raise DatasetError(f"{where}: file path {rel!r} cannot be resolved: {err}") from err
-    if not inside:
-        raise DatasetError(f"{where}: file path {rel!r} resolves outside the dataset (symlink)")
-    return path
 
 
 def scan_files(dataset_dir: str | os.PathLike[str]) -> list[str]:
@@ -450,124 +329,6 @@ def read_file_table(dataset_dir: str | os.PathLike[str], ref: Mapping[str, Any])
     if hashlib.sha256(data).hexdigest() != sha:
         raise DatasetError(f"{path}: sha256 differs from {MANIFEST_NAME} {hint}")
     return parquet_file_table(data, path)
-
-
-def parquet_file_table(data: bytes, where: Path) -> pa.Table:
-    """Parse a file table's bytes; DatasetError unless it has `FILE_TABLE_SCHEMA`'s columns."""
-    try:
-        table = pq.read_table(pa.BufferReader(data))
-    except (pa.ArrowException, OSError, ValueError) as err:
-        raise DatasetError(f"{where}: not a readable Parquet file: {err}") from err
-    for f in FILE_TABLE_SCHEMA:
-        if f.name not in table.column_names:
-            raise DatasetError(f"{where}: missing column {f.name!r}")
-        if table.schema.field(f.name).type != f.type:
-            got = table.schema.field(f.name).type
-            raise DatasetError(f"{where}: column {f.name!r} is {got}, expected {f.type}")
-    return table
-
-
-def parse_file_table(table: pa.Table) -> tuple[FileTable, pa.Array, list[str]]:
-    """The valid files and session ids of a file table, and one problem per invalid row (row
-    number, field, value: the row is left out). Vectorised (~1 s for 10^6 sessions); paths
-    outside the plain pattern are checked one by one with `check_relative_path`."""
-    marker = _mask(pc.is_null(table.column("path")))
-    k = int(marker.sum())
-    if marker[:k].all():  # the writer's order: session rows, then file rows (no copy)
-        s_rows, f_rows = np.arange(k), np.arange(k, len(table))
-        s_part, f_part = table.slice(0, k), table.slice(k)
-    else:
-        s_rows, f_rows = np.flatnonzero(marker), np.flatnonzero(~marker)
-        s_part, f_part = table.take(pa.array(s_rows)), table.take(pa.array(f_rows))
-    problems: dict[int, str] = {}
-    s_bad, s_ids, s_msgs = _session_rows(s_part)
-    f_bad, f_msgs = _file_rows(f_part)
-    for rows, bad, msgs in ((s_rows, s_bad, s_msgs), (f_rows, f_bad, f_msgs)):
-        for i in np.flatnonzero(bad):
-            problems[int(rows[i])] = f"row {rows[i]}: {msgs[int(i)]}"
-    s_ok = np.flatnonzero(~s_bad)
-    f_ok = pa.array(np.flatnonzero(~f_bad))
-    files = f_part.take(f_ok) if len(f_ok) < f_part.num_rows else f_part
-    ids = s_ids if len(s_ok) == len(s_ids) else s_ids.take(pa.array(s_ok))
-    ft = FileTable(*(files.column(c).combine_chunks() for c in ("path", "bytes", "sha256")))
-    return ft, ids, [problems[i] for i in sorted(problems)]
-
-
-def _session_rows(part: pa.Table) -> tuple[np.ndarray, pa.Array, dict[int, str]]:
-    """Bad-row mask, ids and messages of the session rows (``path`` null)."""
-    sid = part.column("session_id").combine_chunks()
-    msgs: dict[int, str] = {}
-    plain = _mask(pc.match_substring_regex(sid, _SESSION_ID)) & ~_mask(
-        pc.match_substring(sid, "..")
-    )
-    _flag(msgs, ~plain, lambda i: f"session_id {sid[i].as_py()!r} is not valid")
-    extra = _mask(pc.is_valid(part.column("bytes"))) | _mask(pc.is_valid(part.column("sha256")))
-    _flag(msgs, extra, lambda i: "a session row has bytes or sha256")
-    bad = np.zeros(len(sid), bool)
-    bad[list(msgs)] = True
-    keep = np.flatnonzero(~bad)
-    for i in keep[_later_repeats(sid.take(pa.array(keep)) if bad.any() else sid)]:
-        msgs[int(i)] = f"duplicate session id {sid[int(i)].as_py()!r}"
-        bad[i] = True
-    return bad, sid, msgs
-
-
-def _file_rows(part: pa.Table) -> tuple[np.ndarray, dict[int, str]]:
-    """Bad-row mask and messages of the file rows."""
-    sid = part.column("session_id").combine_chunks()
-    path = part.column("path").combine_chunks()
-    size = part.column("bytes").combine_chunks()
-    msgs: dict[int, str] = {}
-    _flag(msgs, _mask(pc.is_null(part.column("sha256"))), lambda i: "sha256 is null")
-    negative = _mask(pc.is_null(size)) | _mask(pc.less(size, 0))
-    _flag(msgs, negative, lambda i: f"bytes = {size[i].as_py()!r} is not a size")
-    owned = _mask(pc.equal(path, pc.binary_join_element_wise("sessions/", sid, ".mcap", "")))
-    owned |= _mask(pc.equal(path, pc.binary_join_element_wise(_STEPS, sid, ".parquet", "")))
-    wrong = _mask(pc.is_valid(sid)) & ~owned
-    for i in np.flatnonzero(_mask(pc.is_null(sid))):  # dataset-wide files: a few
-        wrong[i] = session_of(str(path[int(i)].as_py())) is not None
-    _flag(
-        msgs,
-        wrong,
-        lambda i: f"session_id {sid[i].as_py()!r} is not the session of {path[i].as_py()!r}",
-    )
-    for i in np.flatnonzero(~_mask(pc.match_substring_regex(path, _PLAIN_PATH))):
-        try:
-            check_relative_path(str(path[int(i)].as_py()), "path")
-        except DatasetError as err:
-            msgs.setdefault(int(i), f"{str(err).removeprefix('path: ')} (entry ignored)")
-    bad = np.zeros(len(path), bool)
-    bad[list(msgs)] = True
-    keep = np.flatnonzero(~bad)
-    for i in keep[_later_repeats(path.take(pa.array(keep)) if bad.any() else path)]:
-        msgs[int(i)] = f"duplicate path {path[int(i)].as_py()!r}"
-        bad[i] = True
-    return bad, msgs
-
-
-def _flag(msgs: dict[int, str], mask: np.ndarray, message: Any) -> None:
-    for i in np.flatnonzero(mask):
-        msgs.setdefault(int(i), message(int(i)))
-
-
-def _mask(array: pa.Array) -> np.ndarray:
-    return np.asarray(pc.fill_null(array, False).to_numpy(zero_copy_only=False), dtype=bool)
-
-
-def _later_repeats(values: pa.Array) -> np.ndarray:
-    """Mask of the values that occurred before (vectorised when there are none: strictly
-    increasing, as the writer sorts paths, or as many distinct values as values)."""
-    n = len(values)
-    none = np.zeros(n, bool)
-    if n < 2 or _mask(pc.greater(values[1:], values[: n - 1])).all():
-        return none
-    if pc.count_distinct(values).as_py() == n:
-        return none
-    seen: set[Any] = set()
-    for i, v in enumerate(values.to_pylist()):
-        none[i] = v in seen
-        seen.add(v)
-    return none
 
 
 def _legacy_files(files_obj: dict[str, Any], path: Path) -> dict[str, FileEntry]:

@@ -30,7 +30,9 @@ import pyarrow.parquet as pq
 from phri_data.recorders.config import RecordConfig
 from phri_data.recorders.record import record_dataset
 from phri_data.schema.records import FORMAT_VERSION
-from phri_data.store.manifest import FILE_TABLE, FileEntry, Manifest, read_manifest, sha256_file
+from phri_data.store.file_table import FileEntry
+from phri_data.store.manifest import Manifest, read_manifest, sha256_file
+from phri_data.store.paths import FILE_TABLE
 
 SESSIONS = ("cup-none-rational-s0-0000", "cup-none-rational-s0-0001")
 S0, S1 = SESSIONS

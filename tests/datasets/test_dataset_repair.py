@@ -23,8 +23,9 @@ from phri_data.datasets.reader import open_intact
 from phri_data.errors import DatasetError
 from phri_data.faults import Faults, Stage
 from phri_data.schema.records import FORMAT_VERSION
-from phri_data.store.manifest import FILE_TABLE, commit_manifest, read_manifest, write_manifest
+from phri_data.store.manifest import commit_manifest, read_manifest, write_manifest
 from phri_data.store.mcapfile.check import check_mcap
+from phri_data.store.paths import FILE_TABLE
 
 
 @pytest.fixture(scope="module")

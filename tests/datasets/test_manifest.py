@@ -16,7 +16,9 @@ import pytest
 from phri_data import __version__
 from phri_data.errors import DatasetError
 from phri_data.schema.records import FORMAT_VERSION
+from phri_data.store import file_table as ft
 from phri_data.store import manifest as mf
+from phri_data.store import paths
 from phri_data.store.atomic import atomic_write_bytes, is_temporary, temporary_path
 
 
@@ -56,14 +58,14 @@ def legacy(dataset: Path) -> None:
     files = {p: {"sha256": e.sha256, "bytes": e.bytes} for p, e in m.files.items()}
     head.update(format_version="1.5.0", sessions=list(m.sessions), files=files)
     (dataset / "dataset.json").write_text(json.dumps(head, sort_keys=True, indent=2) + "\n")
-    (dataset / mf.FILE_TABLE).unlink()
+    (dataset / paths.FILE_TABLE).unlink()
 
 
 def replace_table(dataset: Path, table: pa.Table) -> None:
     """Write ``table`` as the file table and make the head name it (a self-consistent edit)."""
-    path = dataset / mf.FILE_TABLE
+    path = dataset / paths.FILE_TABLE
     pq.write_table(table, path)
-    ref = {"path": mf.FILE_TABLE, "sha256": mf.sha256_file(path), "bytes": path.stat().st_size}
+    ref = {"path": paths.FILE_TABLE, "sha256": mf.sha256_file(path), "bytes": path.stat().st_size}
     edit(dataset, file_table=ref)
 
 
@@ -76,13 +78,13 @@ def test_write_then_read_round_trip(dataset: Path) -> None:
     assert obj["created_by"] == f"phri-data {__version__}"
     assert obj["session_count"] == 2 and obj["file_count"] == 3
     assert "sessions" not in obj and "files" not in obj  # the lists are in the file table
-    table = (dataset / mf.FILE_TABLE).read_bytes()
+    table = (dataset / paths.FILE_TABLE).read_bytes()
     assert obj["file_table"] == {
         "path": "tables/files.parquet",
         "sha256": hashlib.sha256(table).hexdigest(),
         "bytes": len(table),
     }
-    rows = pq.read_table(dataset / mf.FILE_TABLE).to_pylist()
+    rows = pq.read_table(dataset / paths.FILE_TABLE).to_pylist()
     assert [(r["session_id"], r["path"]) for r in rows] == [
         ("b", None),  # sessions first, in order
         ("a", None),
@@ -93,12 +95,12 @@ def test_write_then_read_round_trip(dataset: Path) -> None:
     blob = (dataset / "sessions" / "b.mcap").read_bytes()
     assert rows[3]["sha256"] == hashlib.sha256(blob).digest() and rows[3]["bytes"] == len(blob)
     back = mf.read_manifest(dataset)
-    assert back == written and isinstance(back.files, mf.FileTable)
+    assert back == written and isinstance(back.files, ft.FileTable)
     assert back.generator == {"seed": 1, "task": "cup"} and back.sessions == ("b", "a")
-    assert back.files["sessions/b.mcap"] == mf.FileEntry(
+    assert back.files["sessions/b.mcap"] == ft.FileEntry(
         hashlib.sha256(blob).hexdigest(), len(blob)
     )
-    assert mf.total_bytes(back.files, ".mcap") == len(blob) + 1
+    assert ft.total_bytes(back.files, ".mcap") == len(blob) + 1
     assert mf.verify_files(dataset, back) == []
     assert not any(is_temporary(p) for p in dataset.iterdir())
     assert mf.scan_files(dataset) == sorted(written.files)  # the manifest lists not itself
@@ -120,13 +122,13 @@ def test_file_table_changed_since_the_head_is_one_line(dataset: Path) -> None:
     (dataset / "dataset.json").write_text(head)  # the old head, the new table
     with pytest.raises(DatasetError, match=r"files\.parquet: \d+ bytes, dataset\.json says|sha256"):
         mf.read_manifest(dataset)
-    (dataset / mf.FILE_TABLE).unlink()
+    (dataset / paths.FILE_TABLE).unlink()
     with pytest.raises(DatasetError, match=r"named by dataset\.json but unreadable"):
         mf.read_manifest(dataset)
 
 
 def _rows(dataset: Path) -> list[dict[str, Any]]:
-    return pq.read_table(dataset / mf.FILE_TABLE).to_pylist()
+    return pq.read_table(dataset / paths.FILE_TABLE).to_pylist()
 
 
 @pytest.mark.parametrize(
@@ -154,7 +156,7 @@ def _rows(dataset: Path) -> list[dict[str, Any]]:
 )
 def test_a_bad_file_table_row_is_one_line(dataset: Path, row: dict[str, Any], message: str) -> None:
     write(dataset)
-    table = pa.Table.from_pylist([*_rows(dataset), row], schema=mf.FILE_TABLE_SCHEMA)
+    table = pa.Table.from_pylist([*_rows(dataset), row], schema=ft.FILE_TABLE_SCHEMA)
     replace_table(dataset, table)
     with pytest.raises(DatasetError, match=message) as err:
         mf.read_manifest(dataset)
@@ -167,11 +169,14 @@ def test_a_file_table_of_another_shape_or_count_is_refused(dataset: Path) -> Non
     replace_table(dataset, pa.Table.from_pylist(rows).drop_columns(["bytes"]))
     with pytest.raises(DatasetError, match="missing column 'bytes'"):
         mf.read_manifest(dataset)
-    replace_table(dataset, pa.Table.from_pylist(rows[1:], schema=mf.FILE_TABLE_SCHEMA))
+    replace_table(dataset, pa.Table.from_pylist(rows[1:], schema=ft.FILE_TABLE_SCHEMA))
     with pytest.raises(DatasetError, match=r"'session_count' = 2 but .* lists 1"):
         mf.read_manifest(dataset)
-    (dataset / mf.FILE_TABLE).write_bytes(b"PAR1 not really")
-    replace_table_ref = {"path": mf.FILE_TABLE, "sha256": mf.sha256_file(dataset / mf.FILE_TABLE)}
+    (dataset / paths.FILE_TABLE).write_bytes(b"PAR1 not really")
+    replace_table_ref = {
+        "path": paths.FILE_TABLE,
+        "sha256": mf.sha256_file(dataset / paths.FILE_TABLE),
+    }
     edit(dataset, file_table={**replace_table_ref, "bytes": 15})
     with pytest.raises(DatasetError, match="not a readable Parquet file"):
         mf.read_manifest(dataset)
@@ -183,7 +188,7 @@ def test_a_file_table_of_another_shape_or_count_is_refused(dataset: Path) -> Non
 def test_precomputed_hashes_are_used(dataset: Path) -> None:
     sha = hashlib.sha256(b"a").hexdigest()
     m = write(dataset, files={"sessions/a.mcap": sha})
-    assert m.files == {"sessions/a.mcap": mf.FileEntry(sha256=sha, bytes=1)}
+    assert m.files == {"sessions/a.mcap": ft.FileEntry(sha256=sha, bytes=1)}
     with pytest.raises(DatasetError, match="is not 64 lowercase hex digits"):
         write(dataset, files={"sessions/a.mcap": "ABC"})
 

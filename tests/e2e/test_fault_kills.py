@@ -42,9 +42,10 @@ from phri_data.datasets.integrity.regenerate import FINAL_STATE_COLUMNS
 from phri_data.datasets.integrity.repair import repair_dataset
 from phri_data.datasets.integrity.verify import verify_dataset
 from phri_data.faults import COMMAND_STAGES, FAULT_ENV, FAULT_LOG_ENV, STAGES, Stage
-from phri_data.store.manifest import FILE_TABLE, commit_manifest, read_manifest
+from phri_data.store.manifest import commit_manifest, read_manifest
 from phri_data.store.mcapfile.recovery import RECOVERY_METADATA
 from phri_data.store.mcapfile.scan import has_footer, scan_mcap
+from phri_data.store.paths import FILE_TABLE
 
 RECORD = ["record", "--task", "cup", "--learner", "none", "--sessions", "2", "--seed", "3"]
 RECORD += ["--duration", "2", "--quiet"]

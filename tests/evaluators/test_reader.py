@@ -16,7 +16,8 @@ import pytest
 from phri_data.datasets.reader import open_dataset
 from phri_data.errors import DatasetError
 from phri_data.schema.records import FORMAT_VERSION
-from phri_data.store.manifest import FileEntry, commit_manifest, read_manifest
+from phri_data.store.file_table import FileEntry
+from phri_data.store.manifest import commit_manifest, read_manifest
 
 
 def corrupt_steps(dataset: Path, session_id: str, column: str, row: int, value: float) -> Path:

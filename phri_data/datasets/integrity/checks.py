@@ -17,8 +17,9 @@ import pyarrow.compute as pc
 
 from phri_data.errors import DatasetError
 from phri_data.store.dataset_tables import CORRECTIONS_TABLE, PLANS_TABLE, SESSIONS_TABLE
-from phri_data.store.manifest import MANIFEST_NAME, Manifest
-from phri_data.store.manifest import session_of as session_of  # re-exported
+from phri_data.store.manifest import Manifest
+from phri_data.store.paths import MANIFEST_NAME
+from phri_data.store.paths import session_of as session_of
 from phri_data.store.tables import check_session_id
 
 BACKUP_DIR: Final = ".repair-backup"

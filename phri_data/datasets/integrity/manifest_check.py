@@ -24,21 +24,16 @@ from phri_data.errors import DatasetError
 from phri_data.provenance import FIELD as PROVENANCE
 from phri_data.provenance import provenance_problem
 from phri_data.schema.records import FORMAT_VERSION
+from phri_data.store.file_table import FileEntry, parquet_file_table, parse_file_table
 from phri_data.store.manifest import (
-    FILE_TABLE,
     HEAD_KEYS,
     LEGACY_KEYS,
     LEGACY_MAJOR,
-    MANIFEST_NAME,
-    FileEntry,
     Manifest,
     check_format_version,
-    check_relative_path,
-    dataset_path,
     major_of,
-    parquet_file_table,
-    parse_file_table,
 )
+from phri_data.store.paths import FILE_TABLE, MANIFEST_NAME, check_relative_path, dataset_path
 from phri_data.store.tables import check_session_id
 
 _SHA256: Final = re.compile(r"^[0-9a-f]{64}$")

@@ -55,11 +55,9 @@ from phri_data.faults import Faults, Stage
 from phri_data.provenance import current_provenance
 from phri_data.schema.records import FORMAT_VERSION
 from phri_data.store.atomic import is_temporary, temporary_path
+from phri_data.store.file_table import FileEntry
 from phri_data.store.manifest import (
     CREATED_BY,
-    FILE_TABLE,
-    MANIFEST_NAME,
-    FileEntry,
     Manifest,
     commit_manifest,
     read_manifest,
@@ -67,6 +65,7 @@ from phri_data.store.manifest import (
     sha256_file,
 )
 from phri_data.store.mcapfile.recovery import lost_data, recover_mcap
+from phri_data.store.paths import FILE_TABLE, MANIFEST_NAME
 from phri_data.store.tables import write_parquet
 
 ProgressCallback = Callable[[int, int], None]

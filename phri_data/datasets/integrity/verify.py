@@ -53,17 +53,12 @@ from phri_data.datasets.integrity.verify_tables import (
 from phri_data.errors import DatasetError
 from phri_data.schema.topics import OPTIONAL_TOPICS, TOPICS
 from phri_data.store.atomic import is_temporary
-from phri_data.store.manifest import (
-    MANIFEST_NAME,
-    FileEntry,
-    Manifest,
-    check_format_version,
-    dataset_path,
-    scan_files,
-)
+from phri_data.store.file_table import FileEntry
+from phri_data.store.manifest import Manifest, check_format_version, scan_files
 from phri_data.store.mcapfile.check import McapCheck, check_mcap
 from phri_data.store.mcapfile.records import Buffer
 from phri_data.store.mcapfile.recovery import lost_data
+from phri_data.store.paths import MANIFEST_NAME, dataset_path
 
 EXPECTED_TOPICS: Final = {t.name: t.schema_name for t in TOPICS}
 """Topic -> schema name of every channel a session MCAP has (`OPTIONAL_TOPICS` may be missing)."""
