@@ -2,19 +2,19 @@
 
 Starts a 1-node Ray cluster (`ray start --head --num-cpus 1`) on this machine and, through
 RAY_ADDRESS, records ``--sessions`` (default 100) `cup`/`none` sessions of ``--duration`` s
-(default 2), then evaluates that dataset in closed loop with learner `none` (every session
+(default 10: a study session is 15 s; a few-second session measures mostly Ray's per-task
+and start-up cost), then evaluates that dataset in closed loop with learner `none` (every session
 re-simulated); stops it; then the same record, and the evaluation of the same dataset, on a
 2-node cluster (that head plus `ray start --address HEAD --num-cpus 1`). Each time is the
 whole `record_dataset` / `evaluate` call (joining the cluster, the workers' start-up and
 imports, writing the outputs), not the cluster's start. Efficiency = t1 / (2 · t2): 1.0 is a
-perfect 2× speed-up. The record's caller commits each session (tables and manifest rewritten)
-while the workers run, sharing 2 cores with the two workers, so the record scales worse than
-the evaluation, whose caller only collects metrics. Outputs are checked byte-identical between
+perfect 2× speed-up. The record's caller commits sessions (tables and manifest rewritten)
+while the workers run, sharing 2 cores with the two workers. Outputs are checked byte-identical between
 the clusters. Target >= 0.7 for both. Each node has a private temp dir; only the processes
 naming those are stopped, even on failure (never `ray stop`, which would stop every Ray on the
 machine). Always exits 0; run it on an otherwise idle machine.
 
-    python benchmarks/ray_nodes.py [--sessions 100] [--duration 2]
+    python benchmarks/ray_nodes.py [--sessions 100] [--duration 10]
 """
 
 from __future__ import annotations
@@ -163,6 +163,6 @@ def run(sessions: int, duration: float) -> None:
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sessions", type=int, default=100)
-    parser.add_argument("--duration", type=float, default=2.0)
+    parser.add_argument("--duration", type=float, default=10.0)
     a = parser.parse_args()
     run(a.sessions, a.duration)
