@@ -9,10 +9,10 @@ re-simulated); stops it; then the same record, and the evaluation of the same da
 whole `record_dataset` / `evaluate` call (joining the cluster, the workers' start-up and
 imports, writing the outputs), not the cluster's start. Efficiency = t1 / (2 · t2): 1.0 is a
 perfect 2× speed-up. The record's caller commits sessions (tables and manifest rewritten)
-while the workers run, sharing 2 cores with the two workers. Outputs are checked byte-identical between
-the clusters. Target >= 0.7 for both. Each node has a private temp dir; only the processes
-naming those are stopped, even on failure (never `ray stop`, which would stop every Ray on the
-machine). Always exits 0; run it on an otherwise idle machine.
+while the workers run, sharing 2 cores with the two workers. Outputs are checked
+byte-identical between the clusters. Target >= 0.7 for both. Each node has a private temp
+dir; only the processes naming those are stopped, even on failure (never `ray stop`, which
+would stop every Ray on the machine). Always exits 0; run it on an otherwise idle machine.
 
     python benchmarks/ray_nodes.py [--sessions 100] [--duration 10]
 """
