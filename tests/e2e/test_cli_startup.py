@@ -19,6 +19,7 @@ import pytest
 from phri_data.errors import RegistryError
 from phri_data.humans import HUMANS, PRESETS, RationalHuman
 from phri_data.learners import LEARNERS
+from phri_data.learners.profiles import PROFILES
 from phri_data.registry import Registry
 from phri_data.tasks import TASKS, task_summary
 
@@ -34,6 +35,7 @@ COMMANDS = (
     ("list", "learners"),
     ("list", "tasks"),
     ("list", "humans"),
+    ("list", "profiles"),
     ("record", "--help"),
     ("view", "--help"),
 )
@@ -98,6 +100,9 @@ def test_list_prints_the_plug_ins_own_summaries(capsys: pytest.CaptureFixture[st
         assert human.params == params
     for name in LEARNERS.names():
         assert getattr(LEARNERS.get(name), "name", name) == name
+    for name in PROFILES.names():
+        profile = PROFILES.get(name)
+        assert profile.name == name and PROFILES.summary(name) == profile.summary, name
 
 
 @pytest.mark.parametrize("kind", ["tasks", "humans", "learners", "profiles"])

@@ -21,17 +21,15 @@ The study profiles' docstrings cite the line of study code behind every setting.
 
 from __future__ import annotations
 
-from typing import Final
+import importlib
+from typing import TYPE_CHECKING, Final
 
-from phri_data.learners.profiles.base import LearnerProfile, LoggedPlan, SessionLog
-from phri_data.learners.profiles.dense import HOLD_S, DenseProfile, deform_rest_of_plan
-from phri_data.learners.profiles.study import (
-    Corl2017Profile,
-    Hri2018Profile,
-    StudyIndexRule,
-    study_index_deformation,
-)
 from phri_data.registry import Registry
+
+if TYPE_CHECKING:
+    from phri_data.learners.profiles.base import LearnerProfile, LoggedPlan, SessionLog
+    from phri_data.learners.profiles.dense import HOLD_S, deform_rest_of_plan
+    from phri_data.learners.profiles.study import StudyIndexRule, study_index_deformation
 
 __all__ = [
     "DEFAULT_PROFILE",
@@ -48,14 +46,36 @@ __all__ = [
     "study_index_deformation",
 ]
 
+_LAZY: Final = {
+    "LearnerProfile": "base",
+    "LoggedPlan": "base",
+    "SessionLog": "base",
+    "HOLD_S": "dense",
+    "deform_rest_of_plan": "dense",
+    "StudyIndexRule": "study",
+    "study_index_deformation": "study",
+}
+"""Names imported from their module on first use (the planners import scipy and pinocchio:
+`phri list profiles` needs none of it)."""
+
 PROFILES: Registry[LearnerProfile] = Registry("learner profile")
-for _name, _profile in (
-    ("dense", DenseProfile()),
-    ("corl2017", Corl2017Profile()),
-    ("hri2018", Hri2018Profile()),
-):
-    PROFILES.register(_name, _profile, summary=_profile.summary)
-del _name, _profile
+PROFILES.register(
+    "dense",
+    "phri_data.learners.profiles.dense:DENSE_PROFILE",
+    summary="every waypoint of the task grid free, replanned from the measured (t, q)",
+)
+PROFILES.register(
+    "corl2017",
+    "phri_data.learners.profiles.study:CORL2017_PROFILE",
+    summary="CoRL 2017 study robot: 4-waypoint plan from the fixed start, upsampled every "
+    "0.5 s; window int(t/0.5)+1; no update past the plan's end; clip [0, max]",
+)
+PROFILES.register(
+    "hri2018",
+    "phri_data.learners.profiles.study:HRI2018_PROFILE",
+    summary="HRI 2018 study robot: as corl2017 with window int((t+0.1)/0.5)+1, clip "
+    "[-max, max], the study's feature ranges; replays the logged plans",
+)
 
 DEFAULT_PROFILE: Final = "dense"
 """The profile of simulated sessions of tasks no study defines, and of sessions from an unknown
@@ -75,3 +95,10 @@ def simulation_profile(task: object) -> str:
 def default_profile(source: str | None) -> str:
     """The profile a session from `source` (None / "simulation": simulated) replays under."""
     return PROFILE_OF_SOURCE.get(source or "", DEFAULT_PROFILE)
+
+
+def __getattr__(name: str) -> object:
+    """The classes and helpers of `_LAZY`, imported on first use."""
+    if name in _LAZY:
+        return getattr(importlib.import_module(f"phri_data.learners.profiles.{_LAZY[name]}"), name)
+    raise AttributeError(f"module 'phri_data.learners.profiles' has no attribute {name!r}")

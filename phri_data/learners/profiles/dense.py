@@ -87,3 +87,7 @@ class DenseProfile:
             mu_rad_per_nm=DENSE_MU_RAD_PER_NM,
             deform=deform_rest_of_plan,
         )
+
+
+DENSE_PROFILE: Final = DenseProfile()
+"""The registered ``dense`` profile (`phri_data.learners.profiles.PROFILES`)."""

@@ -254,3 +254,9 @@ class Hri2018Profile:
             deform=StudyIndexRule(HRI_LEAD_S, log),
             feature_ranges=ranges,
         )
+
+
+CORL2017_PROFILE: Final = Corl2017Profile()
+"""The registered ``corl2017`` profile (`phri_data.learners.profiles.PROFILES`)."""
+HRI2018_PROFILE: Final = Hri2018Profile()
+"""The registered ``hri2018`` profile (`phri_data.learners.profiles.PROFILES`)."""
