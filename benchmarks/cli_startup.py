@@ -5,7 +5,8 @@ waits for at the shell):
 
 * baseline: ``python -c pass`` (the interpreter and site start-up alone);
 * ``phri --help``, ``phri list learners``, ``phri list tasks``, ``phri list humans``,
-  each as ``python -m phri_data.cli.main ...`` (the ``phri`` console script runs the same).
+  ``phri list profiles``, each as ``python -m phri_data.cli.main ...`` (the ``phri`` console
+  script runs the same).
 
 Printed: each time and its ratio to the baseline; the last line the slowest command's ratio,
 judged PASS/FAIL on the issue's target (every command within 0.3 s). Always exits 0.
@@ -22,7 +23,13 @@ import sys
 import time
 
 TARGET_S = 0.3
-COMMANDS = (("--help",), ("list", "learners"), ("list", "tasks"), ("list", "humans"))
+COMMANDS = (
+    ("--help",),
+    ("list", "learners"),
+    ("list", "tasks"),
+    ("list", "humans"),
+    ("list", "profiles"),
+)
 
 
 def _wall_s(command: list[str], env: dict[str, str]) -> float:
