@@ -24,7 +24,7 @@ PATH is a session .mcap file or a dataset folder (then --session picks the sessi
 
 By default the session is streamed to the native viewer; --save writes an .rrd instead (open it later with `rerun FILE.rrd`); --serve hosts the web viewer on 127.0.0.1 and prints its URL.
 
-Without --save or --serve nothing is written to disk: the recording is sent to the native viewer over gRPC on 127.0.0.1:--grpc-port (default 9876) as it is built, so the viewer opens at once and fills in; a viewer already listening on that port gets the session (as a new recording), otherwise one is started there, detached, and keeps the data after the command exits. Without a display (Linux: DISPLAY and WAYLAND_DISPLAY unset) this is refused before any work, with a hint to use --save or --serve.
+Without --save or --serve nothing is written to disk: the recording is sent to the native viewer over gRPC on 127.0.0.1:--grpc-port (default 9876) as it is built, so the viewer opens at once and fills in; a viewer already listening on that port gets the session (as a new recording), otherwise one is started there (`rerun --bind 127.0.0.1`: loopback only), detached, and keeps the data after the command exits. Without a display (Linux: DISPLAY and WAYLAND_DISPLAY unset) this is refused before any work, with a hint to use --save or --serve.
 
 With --serve the recording goes to a private temporary folder (mode 0700, one per run) that is removed when the command exits.
 

@@ -25,7 +25,11 @@ file is written.
 from __future__ import annotations
 
 import json
+import os
+import socket
+import subprocess
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Final
@@ -71,11 +75,18 @@ def describe_recovery(report: RecoveryReport, seconds: float) -> str:
 
 @dataclass(frozen=True)
 class NativeViewer:
-    """Stream to the native Rerun viewer on 127.0.0.1:``port`` (gRPC), spawned with
+    """Stream to the native Rerun viewer on 127.0.0.1:``port`` (gRPC), started with
     ``executable`` (the ``rerun`` of rerun-sdk) unless a viewer already listens there."""
 
     executable: str
     port: int = 9876
+
+
+VIEWER_HOST: Final = "127.0.0.1"
+"""The native viewer's gRPC server binds here only (``rerun --bind``; its default is 0.0.0.0,
+which is why `rr.spawn` is not used)."""
+VIEWER_START_S: Final = 60.0
+"""Longest wait for a started viewer to accept connections."""
 
 
 Target = Path | NativeViewer
@@ -125,24 +136,52 @@ def open_recording(recording_id: str, target: Target) -> rr.RecordingStream:
     until the viewer accepts connections)."""
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
     if isinstance(target, NativeViewer):
-        try:
-            rr.spawn(
-                port=target.port,
-                connect=True,
-                executable_path=target.executable,
-                detach_process=True,
-                recording=rec,
-            )
-        except Exception as err:  # rerun raises plain exceptions when the viewer fails
-            raise ViewerError(
-                f"cannot start the Rerun viewer ({target.executable}): {err}"
-            ) from err
+        start_viewer(target)
+        rec.connect_grpc(f"rerun+http://{VIEWER_HOST}:{target.port}/proxy")
         return rec
     try:
         rec.save(target)
     except Exception as err:  # rerun raises plain exceptions for unwritable paths
         raise ViewerError(f"{target}: cannot write the recording: {err}") from err
     return rec
+
+
+def start_viewer(viewer: NativeViewer) -> subprocess.Popen[bytes] | None:
+    """Start ``rerun --port P --bind 127.0.0.1`` in its own session (it outlives this command,
+    as a viewer window should) unless something accepts connections on the port already (then
+    None); wait until it does. ViewerError when it cannot start or exits first."""
+    if _accepts(viewer.port):
+        return None
+    command = [viewer.executable, "--port", str(viewer.port), "--bind", VIEWER_HOST]
+    try:
+        proc = subprocess.Popen(
+            command,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+            env={**os.environ, "RERUN_APP_ONLY": "true"},
+        )
+    except OSError as err:
+        raise ViewerError(f"cannot start the Rerun viewer ({viewer.executable}): {err}") from err
+    deadline = time.monotonic() + VIEWER_START_S
+    while not _accepts(viewer.port):
+        if proc.poll() is not None:
+            raise ViewerError(
+                f"the Rerun viewer ({viewer.executable}) exited with status {proc.returncode}"
+                f" before listening on {VIEWER_HOST}:{viewer.port}"
+            )
+        if time.monotonic() > deadline:
+            raise ViewerError(f"the Rerun viewer did not listen on {VIEWER_HOST}:{viewer.port}")
+        time.sleep(0.05)
+    return proc
+
+
+def _accepts(port: int) -> bool:
+    """Whether something accepts TCP connections on 127.0.0.1:``port``."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.settimeout(0.5)
+        return sock.connect_ex((VIEWER_HOST, port)) == 0
 
 
 @dataclass(frozen=True)

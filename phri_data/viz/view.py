@@ -6,10 +6,11 @@ viewer or serve the web viewer.
 * ``DATASET --campaign ID`` views every episode of a campaign on one time axis
   (`view_campaign`, `phri_data.viz.campaign`).
 * Without ``--save``/``--serve`` the recording is streamed, chunk by chunk as it is built, to
-  the native viewer (`phri_data.viz.recording.NativeViewer`): rerun-sdk spawns it (detached)
-  on 127.0.0.1:``--grpc-port`` unless a viewer already listens there, so it opens at once and
-  nothing is written to disk. On Linux without ``DISPLAY``/``WAYLAND_DISPLAY`` that is refused,
-  before any work, with a hint to use ``--save``.
+  the native viewer (`phri_data.viz.recording.NativeViewer`): started (detached) as
+  ``rerun --port P --bind 127.0.0.1`` on ``--grpc-port`` unless a viewer already listens
+  there, so it opens at once and nothing is written to disk. On Linux without
+  ``DISPLAY``/``WAYLAND_DISPLAY`` that is refused, before any work, with a hint to use
+  ``--save``.
 * ``--serve`` writes the recording to a private temporary folder (`private_folder`:
   ``tempfile.mkdtemp``, mode 0700, one per run, removed when the command exits) and hosts the
   web viewer and its gRPC server with the ``rerun`` CLI bound to 127.0.0.1 only (``--bind``
