@@ -18,7 +18,7 @@ is registered explicitly (a built-in) hides an entry point of the same name.
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Generic, TypeVar, cast
 
@@ -127,3 +127,16 @@ def _load(source: str | EntryPoint) -> object:
         return source.load()
     module, attribute = source.split(":")
     return getattr(importlib.import_module(module), attribute)
+
+
+def lazy_attributes(package: str, modules: Mapping[str, str]) -> Callable[[str], object]:
+    """A module ``__getattr__`` for `package` that imports each name of `modules` (name ->
+    submodule of `package`) on first use, so that importing the package (its registry, for
+    `phri list`) imports none of them: ``__getattr__ = lazy_attributes(__name__, {...})``."""
+
+    def lazy_getattr(name: str) -> object:
+        if name in modules:
+            return getattr(importlib.import_module(f"{package}.{modules[name]}"), name)
+        raise AttributeError(f"module {package!r} has no attribute {name!r}")
+
+    return lazy_getattr

@@ -12,10 +12,10 @@ phri_data.humans import HandPredictor`` works as before).
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING, Final
 
 from phri_data.humans.registry import HUMANS, human_from_params
+from phri_data.registry import lazy_attributes
 
 if TYPE_CHECKING:
     from phri_data.humans.base import HumanFactory, HumanModel, check_ee_block, in_contact
@@ -85,8 +85,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> object:
-    """The classes and helpers of `_LAZY`, imported on first use."""
-    if name in _LAZY:
-        return getattr(importlib.import_module(f"phri_data.humans.{_LAZY[name]}"), name)
-    raise AttributeError(f"module 'phri_data.humans' has no attribute {name!r}")
+__getattr__ = lazy_attributes(__name__, _LAZY)

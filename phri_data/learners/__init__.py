@@ -8,10 +8,9 @@ Registered here, explicitly, each by reference (its module is imported on the fi
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING, Final
 
-from phri_data.registry import Registry
+from phri_data.registry import Registry, lazy_attributes
 
 if TYPE_CHECKING:
     from phri_data.learners.base import Learner, LearnerContext, LearnerFactory, Observation
@@ -82,13 +81,10 @@ del _name, _where, _summary
 LEARNER_SUMMARIES: Final = {name: summary for name, _, summary in _BUILT_IN}
 """The built-in learners' one-line summaries (as registered)."""
 
-_LAZY: Final = ("Learner", "LearnerContext", "LearnerFactory", "Observation")
+_LAZY: Final = dict.fromkeys(("Learner", "LearnerContext", "LearnerFactory", "Observation"), "base")
+"""The protocol types of `phri_data.learners.base`, imported on first use."""
 
 __all__ = ["LEARNERS", "LEARNER_SUMMARIES", "Learner", "LearnerContext", "Observation"]
 
 
-def __getattr__(name: str) -> object:
-    """The protocol types of `phri_data.learners.base`, imported on first use."""
-    if name in _LAZY:
-        return getattr(importlib.import_module("phri_data.learners.base"), name)
-    raise AttributeError(f"module 'phri_data.learners' has no attribute {name!r}")
+__getattr__ = lazy_attributes(__name__, _LAZY)

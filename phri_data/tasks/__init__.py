@@ -14,9 +14,9 @@ StudyTask`` works as before).
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING, Final
 
+from phri_data.registry import lazy_attributes
 from phri_data.tasks.registry import TASKS
 
 if TYPE_CHECKING:
@@ -88,8 +88,4 @@ def task_summary(task: Task) -> str:
     return f"{task.kind}: features {', '.join(task.feature_names)}; θ* = {list(task.theta_star)}"
 
 
-def __getattr__(name: str) -> object:
-    """The classes and helpers of `_LAZY`, imported on first use."""
-    if name in _LAZY:
-        return getattr(importlib.import_module(f"phri_data.tasks.{_LAZY[name]}"), name)
-    raise AttributeError(f"module 'phri_data.tasks' has no attribute {name!r}")
+__getattr__ = lazy_attributes(__name__, _LAZY)

@@ -21,10 +21,9 @@ The study profiles' docstrings cite the line of study code behind every setting.
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING, Final
 
-from phri_data.registry import Registry
+from phri_data.registry import Registry, lazy_attributes
 
 if TYPE_CHECKING:
     from phri_data.learners.profiles.base import LearnerProfile, LoggedPlan, SessionLog
@@ -97,8 +96,4 @@ def default_profile(source: str | None) -> str:
     return PROFILE_OF_SOURCE.get(source or "", DEFAULT_PROFILE)
 
 
-def __getattr__(name: str) -> object:
-    """The classes and helpers of `_LAZY`, imported on first use."""
-    if name in _LAZY:
-        return getattr(importlib.import_module(f"phri_data.learners.profiles.{_LAZY[name]}"), name)
-    raise AttributeError(f"module 'phri_data.learners.profiles' has no attribute {name!r}")
+__getattr__ = lazy_attributes(__name__, _LAZY)
