@@ -10,9 +10,10 @@ whole `record_dataset` / `evaluate` call (joining the cluster, the workers' star
 imports, writing the outputs), not the cluster's start. Efficiency = t1 / (2 · t2): 1.0 is a
 perfect 2× speed-up. The record's caller commits sessions (tables and manifest rewritten)
 while the workers run, sharing 2 cores with the two workers. Outputs are checked
-byte-identical between the clusters. Target >= 0.7 for both. Each node has a private temp
-dir; only the processes naming those are stopped, even on failure (never `ray stop`, which
-would stop every Ray on the machine). Always exits 0; run it on an otherwise idle machine.
+byte-identical between the clusters. Target >= 0.7 for both. The nodes are
+`phri_data.ray_nodes.LocalRayCluster`'s: only their own processes are stopped, even on
+failure (never `ray stop`, which would stop every Ray on the machine). Always exits 0; run it
+on an otherwise idle machine.
 
     python benchmarks/ray_nodes.py [--sessions 100] [--duration 10]
 """
@@ -29,21 +30,18 @@ os.environ.pop("RAY_ADDRESS", None)
 
 import argparse  # noqa: E402
 import shutil  # noqa: E402
-import signal  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Iterator  # noqa: E402
-from contextlib import contextmanager, suppress  # noqa: E402
+from contextlib import contextmanager  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from phri_data.evaluators.evaluate import evaluate  # noqa: E402
+from phri_data.ray_nodes import LocalRayCluster  # noqa: E402
 from phri_data.recorders.config import RecordConfig  # noqa: E402
 from phri_data.recorders.record import record_dataset  # noqa: E402
 
 TARGET_EFFICIENCY = 0.7
-RAY = str(Path(sys.executable).with_name("ray"))
 
 
 def _tree(root: Path) -> dict[str, bytes]:
@@ -54,64 +52,17 @@ def _tree(root: Path) -> dict[str, bytes]:
     }
 
 
-def _pids_naming(folders: list[Path]) -> set[int]:
-    """Pids whose command line names one of `folders`, and their descendants (/proc)."""
-    needles = [str(f).encode() for f in folders]
-    children: dict[int, list[int]] = {}
-    todo = []
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit() or int(entry.name) == os.getpid():
-            continue
-        try:
-            cmdline = (entry / "cmdline").read_bytes()
-            ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
-        except (OSError, ValueError, IndexError):
-            continue
-        children.setdefault(ppid, []).append(int(entry.name))
-        if any(n in cmdline for n in needles):
-            todo.append(int(entry.name))
-    out: set[int] = set()
-    while todo:
-        pid = todo.pop()
-        if pid not in out:
-            out.add(pid)
-            todo.extend(children.get(pid, []))
-    return out
-
-
-def _kill(pids: set[int]) -> None:
-    for sig in (signal.SIGTERM, signal.SIGKILL):
-        for pid in pids:
-            with suppress(ProcessLookupError):
-                os.kill(pid, sig)
-        deadline = time.monotonic() + 5
-        while time.monotonic() < deadline and any(Path(f"/proc/{p}").exists() for p in pids):
-            time.sleep(0.1)
-
-
 @contextmanager
 def cluster(nodes: int) -> Iterator[str]:
     """`nodes` Ray nodes of 1 CPU each on this machine; yields the head's address."""
-    temps: list[Path] = []
-    address = ""
+    local = LocalRayCluster(dict(os.environ))
     try:
         for _ in range(nodes):
-            temps.append(Path(tempfile.mkdtemp(prefix="ray", dir="/tmp")))  # short socket paths
-            cmd = [RAY, "start", "--num-cpus", "1", "--temp-dir", str(temps[-1])]
-            cmd += ["--object-store-memory", str(100 * 2**20), "--disable-usage-stats"]
-            if address:
-                cmd += ["--address", address]
-            else:
-                cmd += ["--head", "--port", "0", "--include-dashboard", "false"]
-            done = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
-            if done.returncode != 0:
-                raise RuntimeError(f"ray start failed: {done.stderr.strip()[-500:]}")
-            if not address:
-                address = (temps[0] / "ray_current_cluster").read_text().split()[0]
-        yield address
+            local.add_node(cpus=1)
+        yield local.address
     finally:
-        _kill(_pids_naming(temps))
-        for temp in temps:
+        local.stop()
+        for temp in local.temps:
             shutil.rmtree(temp, ignore_errors=True)
 
 

@@ -23,7 +23,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("plugins",),
     ("testing",),
     ("store",),
-    ("executors",),
+    ("executors", "ray_nodes"),
     ("metrics",),
     ("recorders",),
     ("datasets",),

@@ -4,24 +4,17 @@ joins it (`ray start --address HEAD`), one CPU each, both on this machine. A 200
 same bytes as the process executor (run meanwhile, on a background thread: starting the
 nodes is mostly waiting), and the record's tasks ran on both nodes.
 
-Each node has its own short private ``--temp-dir`` (Ray's socket paths are limited to ~107
-characters), so a node's worker logs tell which tasks it ran (Ray marks each task in its
-worker's stdout with ``:task_name:NAME``). Teardown stops exactly the processes that name
-those folders (never `ray stop`, which would stop every Ray on the machine) and their
-children, then checks that none survives."""
+The nodes are `phri_data.ray_nodes.LocalRayCluster`'s: each has its own private temp dir, so
+its worker logs tell which tasks it ran. Teardown stops exactly the processes that name those
+folders and their children (never `ray stop`), then checks that none survives."""
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import shutil
-import signal
-import socket
 import subprocess
 import sys
-import tempfile
-import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -29,6 +22,8 @@ from typing import NoReturn
 
 import pytest
 from helpers import tree_bytes
+
+from phri_data.ray_nodes import LocalRayCluster, processes_naming
 
 pytestmark = pytest.mark.slow
 
@@ -42,110 +37,8 @@ MIN_SHARE = 0.2
 """Each node must run at least this share of the record's tasks (an even split is 0.5)."""
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("", 0))
-        return int(s.getsockname()[1])
-
-
-def _processes_naming(folders: list[Path]) -> set[int]:
-    """Pids whose command line names one of `folders`, with all their descendants (Ray's
-    agents and workers rename themselves ``ray::...``), from /proc."""
-    needles = [str(f).encode() for f in folders]
-    children: dict[int, list[int]] = {}
-    named: set[int] = set()
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit() or int(entry.name) == os.getpid():
-            continue
-        try:
-            cmdline = (entry / "cmdline").read_bytes()
-            ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
-        except (OSError, ValueError, IndexError):
-            continue  # exited meanwhile
-        children.setdefault(ppid, []).append(int(entry.name))
-        if any(n in cmdline for n in needles):
-            named.add(int(entry.name))
-    out, todo = set(), list(named)
-    while todo:
-        pid = todo.pop()
-        if pid not in out:
-            out.add(pid)
-            todo.extend(children.get(pid, []))
-    return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except (OSError, IndexError):
-        return False
-    return state != "Z"
-
-
-def _stop(pids: set[int], grace_s: float = 5.0) -> None:
-    """SIGTERM `pids`, then SIGKILL whatever is still alive after `grace_s` s."""
-    for sig in (signal.SIGTERM, signal.SIGKILL):
-        for pid in pids:
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(pid, sig)
-        deadline = time.monotonic() + grace_s
-        while any(_alive(p) for p in pids) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        pids = {p for p in pids if _alive(p)}
-        if not pids:
-            return
-
-
-class LocalCluster:
-    """Ray nodes on this machine started with the `ray` CLI, one private temp dir each."""
-
-    def __init__(self, env: dict[str, str]) -> None:
-        self.env = env
-        self.ray = str(Path(sys.executable).with_name("ray"))
-        self.temps: list[Path] = []
-        self.address = ""
-
-    def add_node(self, cpus: int) -> Path:
-        """Start the head (first call) or a node joining it, with `cpus` CPUs; its temp dir."""
-        temp = Path(tempfile.mkdtemp(prefix="ray", dir="/tmp"))  # short: socket path limit
-        self.temps.append(temp)
-        cmd = [self.ray, "start", "--num-cpus", str(cpus), "--temp-dir", str(temp)]
-        cmd += ["--object-store-memory", str(100 * 2**20), "--disable-usage-stats"]
-        if self.address:
-            cmd += ["--address", self.address]
-        else:
-            cmd += ["--head", "--port", "0", "--include-dashboard", "false"]
-            cmd += ["--dashboard-port", str(_free_port())]
-        for _attempt in range(2):  # Ray gives a node 30 s to register: one retry under load
-            done = subprocess.run(cmd, env=self.env, capture_output=True, text=True, timeout=120)
-            if done.returncode == 0:
-                break
-            _stop(_processes_naming([temp]))
-        assert done.returncode == 0, done.stdout + done.stderr + self._log_tail(temp)
-        if not self.address:  # `ray start --head` writes the cluster's address here
-            self.address = (temp / "ray_current_cluster").read_text().split()[0]
-        return temp
-
-    @staticmethod
-    def _log_tail(temp: Path) -> str:
-        logs = temp / "session_latest" / "logs"
-        return "".join(
-            f"\n--- {p.name}\n" + p.read_text(errors="replace")[-2000:]
-            for p in sorted(logs.glob("raylet.*")) + sorted(logs.glob("gcs_server.*"))
-        )
-
-    def tasks_run(self, temp: Path, name: str) -> int:
-        """How many tasks `name` the node with temp dir `temp` ran (its worker logs)."""
-        marker = f":task_name:{name}\n"
-        logs = (temp / "session_latest" / "logs").glob("worker-*.out")
-        return sum(p.read_text(errors="replace").count(marker) for p in logs)
-
-    def stop(self) -> None:
-        _stop(_processes_naming(self.temps))
-
-
 @pytest.fixture
-def cluster(missing_tool: Callable[[str], NoReturn]) -> Iterator[LocalCluster]:
+def cluster(missing_tool: Callable[[str], NoReturn]) -> Iterator[LocalRayCluster]:
     try:
         import ray  # noqa: F401
     except ImportError:
@@ -154,12 +47,12 @@ def cluster(missing_tool: Callable[[str], NoReturn]) -> Iterator[LocalCluster]:
         pytest.skip("needs Linux /proc to find the cluster's processes")
     env = {**os.environ, "RAY_AUTH_MODE": "disabled", "RERUN_ANALYTICS": "0"}
     env.pop("RAY_ADDRESS", None)
-    local = LocalCluster(env)
+    local = LocalRayCluster(env)
     try:
         yield local
     finally:
         local.stop()
-        survivors = _processes_naming(local.temps)
+        survivors = processes_naming(local.temps)
         for temp in local.temps:
             shutil.rmtree(temp, ignore_errors=True)
         assert not survivors, f"Ray processes of this test survived: {sorted(survivors)}"
@@ -193,7 +86,7 @@ def _nodes(address: str, env: dict[str, str]) -> list[dict[str, object]]:
 
 
 def test_record_and_closed_loop_evaluate_on_two_nodes_equal_process_bytes(
-    cluster: LocalCluster, tmp_path: Path
+    cluster: LocalRayCluster, tmp_path: Path
 ) -> None:
     env = cluster.env
     ray_ds, proc_ds = tmp_path / "ray" / "ds", tmp_path / "proc" / "ds"  # dataset name "ds"
