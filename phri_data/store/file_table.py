@@ -165,13 +165,7 @@ def _session_rows(part: pa.Table) -> tuple[np.ndarray, pa.Array, dict[int, str]]
     _flag(msgs, ~plain, lambda i: f"session_id {sid[i].as_py()!r} is not valid")
     extra = _mask(pc.is_valid(part.column("bytes"))) | _mask(pc.is_valid(part.column("sha256")))
     _flag(msgs, extra, lambda i: "a session row has bytes or sha256")
-    bad = np.zeros(len(sid), bool)
-    bad[list(msgs)] = True
-    keep = np.flatnonzero(~bad)
-    for i in keep[_later_repeats(sid.take(pa.array(keep)) if bad.any() else sid)]:
-        msgs[int(i)] = f"duplicate session id {sid[int(i)].as_py()!r}"
-        bad[i] = True
-    return bad, sid, msgs
+    return _bad_with_repeats(sid, msgs, "duplicate session id"), sid, msgs
 
 
 def _file_rows(part: pa.Table) -> tuple[np.ndarray, dict[int, str]]:
@@ -198,13 +192,19 @@ def _file_rows(part: pa.Table) -> tuple[np.ndarray, dict[int, str]]:
             check_relative_path(str(path[int(i)].as_py()), "path")
         except DatasetError as err:
             msgs.setdefault(int(i), f"{str(err).removeprefix('path: ')} (entry ignored)")
-    bad = np.zeros(len(path), bool)
+    return _bad_with_repeats(path, msgs, "duplicate path"), msgs
+
+
+def _bad_with_repeats(values: pa.Array, msgs: dict[int, str], what: str) -> np.ndarray:
+    """Mask of the rows `msgs` names, plus each later repeat of a value among the other rows
+    (added to `msgs` as ``what 'value'``)."""
+    bad = np.zeros(len(values), bool)
     bad[list(msgs)] = True
     keep = np.flatnonzero(~bad)
-    for i in keep[_later_repeats(path.take(pa.array(keep)) if bad.any() else path)]:
-        msgs[int(i)] = f"duplicate path {path[int(i)].as_py()!r}"
+    for i in keep[_later_repeats(values.take(pa.array(keep)) if bad.any() else values)]:
+        msgs[int(i)] = f"{what} {values[int(i)].as_py()!r}"
         bad[i] = True
-    return bad, msgs
+    return bad
 
 
 def _flag(msgs: dict[int, str], mask: np.ndarray, message: Any) -> None:
