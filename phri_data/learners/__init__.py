@@ -13,7 +13,13 @@ from typing import TYPE_CHECKING, Final
 from phri_data.registry import Registry, lazy_attributes
 
 if TYPE_CHECKING:
-    from phri_data.learners.base import Learner, LearnerContext, LearnerFactory, Observation
+    from phri_data.learners.base import (
+        FeedbackLearner,
+        Learner,
+        LearnerContext,
+        LearnerFactory,
+        Observation,
+    )
 
 LEARNERS: Final[Registry[LearnerFactory]] = Registry(
     "learner", entry_point_group="phri_data.learners"
@@ -81,10 +87,19 @@ del _name, _where, _summary
 LEARNER_SUMMARIES: Final = {name: summary for name, _, summary in _BUILT_IN}
 """The built-in learners' one-line summaries (as registered)."""
 
-_LAZY: Final = dict.fromkeys(("Learner", "LearnerContext", "LearnerFactory", "Observation"), "base")
+_LAZY: Final = dict.fromkeys(
+    ("FeedbackLearner", "Learner", "LearnerContext", "LearnerFactory", "Observation"), "base"
+)
 """The protocol types of `phri_data.learners.base`, imported on first use."""
 
-__all__ = ["LEARNERS", "LEARNER_SUMMARIES", "Learner", "LearnerContext", "Observation"]
+__all__ = [
+    "LEARNERS",
+    "LEARNER_SUMMARIES",
+    "FeedbackLearner",
+    "Learner",
+    "LearnerContext",
+    "Observation",
+]
 
 
 __getattr__ = lazy_attributes(__name__, _LAZY)

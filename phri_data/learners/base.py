@@ -16,12 +16,13 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
 
 from phri_data.planning.trajectory import Trajectory
+from phri_data.schema.feedback import Feedback
 
 Array = NDArray[np.float64]
 
@@ -120,6 +121,26 @@ class Learner(Protocol):
 
     def state_dict(self) -> dict[str, Any]:
         """JSON-able learned state and settings, for logging."""
+        ...
+
+
+@runtime_checkable
+class FeedbackLearner(Learner, Protocol):
+    """A `Learner` that also learns from comparisons, demonstrations and e-stops
+    (`phri_data.schema.feedback`), such as ``rrc``. The session protocol and the replay
+    evaluator hand it every such record, in time order with its interaction samples; a learner
+    without these methods gets corrections only.
+    """
+
+    def observe_feedback(self, feedback: Feedback) -> None:
+        """Consume one comparison answer, demonstration or e-stop (may update θ̂ and replan)."""
+        ...
+
+    def propose_comparison(
+        self, t_s: float, rng: np.random.Generator
+    ) -> tuple[Trajectory, Trajectory, str]:
+        """The next comparison query at session time t_s: trajectories A and B to show, and
+        how the pair was chosen (a `phri_data.schema.feedback.QUERY_KINDS` name)."""
         ...
 
 

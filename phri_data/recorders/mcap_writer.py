@@ -52,6 +52,7 @@ from phri_data.recorders.mcap_chunks import (
 )
 from phri_data.schema import cdr, topics
 from phri_data.schema.advice import AdviceRecord
+from phri_data.schema.feedback import ComparisonRecord, DemonstrationRecord, EStopRecord
 from phri_data.schema.records import (
     EventRecord,
     HandBlock,
@@ -286,6 +287,18 @@ class SessionMcapWriter:
     def write_advice(self, rec: AdviceRecord) -> None:
         """/human/advice: an option learner's advice as compact JSON with sorted keys."""
         self._add_all([topics.advice_message(rec)])
+
+    def write_comparison(self, rec: ComparisonRecord) -> None:
+        """/human/comparison (issue 16: being built)."""
+        raise NotImplementedError("comparison topic not written yet")
+
+    def write_demonstration(self, rec: DemonstrationRecord) -> None:
+        """/human/demonstration (issue 16: being built)."""
+        raise NotImplementedError("demonstration topic not written yet")
+
+    def write_estop(self, rec: EStopRecord) -> None:
+        """/human/estop (issue 16: being built)."""
+        raise NotImplementedError("e-stop topic not written yet")
 
     # ------------------------------------------------------------------ internals
 

@@ -37,6 +37,7 @@ from phri_data.recorders.setup import SessionSetup, build_session
 from phri_data.recorders.sink import NullSink, SessionSink
 from phri_data.recorders.summary import SessionTrace
 from phri_data.robot.world import PHYSICS_DT_S
+from phri_data.schema.feedback import Feedback
 from phri_data.schema.records import StepBlock
 
 NS_PER_S = 1_000_000_000
@@ -58,6 +59,8 @@ class SessionRun:
     q_final: np.ndarray = field(default_factory=lambda: np.zeros(7))
     mcap_sha256: str = ""
     """Hex sha256 of the MCAP written (hashed as written); empty when none was."""
+    feedback: list[Feedback] = field(default_factory=list)
+    """The session's comparisons, demonstrations and e-stops, in time order (its protocol's)."""
 
 
 def run_session(

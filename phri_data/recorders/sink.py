@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Protocol
 
 from phri_data.schema.advice import AdviceRecord
+from phri_data.schema.feedback import ComparisonRecord, DemonstrationRecord, EStopRecord
 from phri_data.schema.records import EventRecord, HandBlock, PlanRecord, StepBlock, ThetaRecord
 
 
@@ -22,6 +23,12 @@ class SessionSink(Protocol):
     def write_event(self, rec: EventRecord) -> None: ...
 
     def write_advice(self, rec: AdviceRecord) -> None: ...
+
+    def write_comparison(self, rec: ComparisonRecord) -> None: ...
+
+    def write_demonstration(self, rec: DemonstrationRecord) -> None: ...
+
+    def write_estop(self, rec: EStopRecord) -> None: ...
 
     def flush(self) -> None: ...
 
@@ -45,6 +52,15 @@ class NullSink:
         return None
 
     def write_advice(self, rec: AdviceRecord) -> None:
+        return None
+
+    def write_comparison(self, rec: ComparisonRecord) -> None:
+        return None
+
+    def write_demonstration(self, rec: DemonstrationRecord) -> None:
+        return None
+
+    def write_estop(self, rec: EStopRecord) -> None:
         return None
 
     def flush(self) -> None:
