@@ -12,6 +12,11 @@ only what the learner *learned and planned* is scored honestly:
 Effort, interaction time, corrections, costs and executed regret describe what the *logged*
 human and robot did, not the learner: they are null (`REPLAY_METRICS` lists the scored ones).
 A learner without a weight estimate (``theta_`` None) gets null θ metrics and final regret.
+
+A session's comparisons, demonstrations and e-stops (`phri_data.schema.feedback`) reach a
+`FeedbackLearner` in time order with the samples: a record whose feedback reached the robot
+(`feedback_time_ns`) at or before a sample's time comes before it; the rest after the last
+sample. Other learners get the corrections only, as online.
 """
 
 from __future__ import annotations
@@ -25,8 +30,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from phri_data import metrics
-from phri_data.learners.base import Learner, LearnerContext, Observation
+from phri_data.learners.base import FeedbackLearner, Learner, LearnerContext, Observation
 from phri_data.planning.trajectory import Trajectory
+from phri_data.schema.feedback import Feedback, feedback_time_ns
 
 Array = NDArray[np.float64]
 
@@ -52,12 +58,14 @@ def replay_learner(
     theta_star: Array,
     rng: np.random.Generator,
     scoring: LearnerContext | None = None,
+    feedback: Sequence[Feedback] = (),
 ) -> ScoredRun:
     """Reset `learner` on `context`, feed it `observations` in order and score it (see module).
 
     theta_star (F,) is the session's true weight vector (cost form); scoring: the context
     whose planner the scores plan with (None: `context`; a context that replays logged plans
-    gives the profile's own planner here).
+    gives the profile's own planner here); feedback: the session's other feedback records.
+    The θ̂ history has one entry after reset, then one per sample and per feedback record given.
     """
     shared = scoring is None or scoring is context  # one plan cache for both
     context = memoized_full_plans(context)
@@ -65,10 +73,15 @@ def replay_learner(
     learner.reset(context, rng)
     t_s = [0.0]
     history: list[Array | None] = [_copy(learner.theta_)]
-    for obs in observations:
-        learner.observe(obs)
+    feeder = learner if isinstance(learner, FeedbackLearner) else None
+    for item in _in_time_order(observations, feedback if feeder is not None else ()):
+        if isinstance(item, Observation):
+            learner.observe(item)
+            t_s.append(item.t_s)
+        elif feeder is not None:  # records are merged in for a FeedbackLearner only
+            feeder.observe_feedback(item)
+            t_s.append(feedback_time_ns(item) / 1e9)
         learner.plan()  # a plan-following learner's plan is part of what it is scored on
-        t_s.append(obs.t_s)
         history.append(_copy(learner.theta_))
     row: dict[str, Any] = {name: None for name in metrics.METRIC_COLUMNS}
     thetas = None
@@ -113,6 +126,17 @@ def memoized_full_plans(context: LearnerContext) -> LearnerContext:
         return cache[key]
 
     return dataclasses.replace(context, plan=plan)
+
+
+def _in_time_order(
+    observations: Sequence[Observation], feedback: Sequence[Feedback]
+) -> list[Observation | Feedback]:
+    """Samples and feedback records merged by time; a record at a sample's time goes first."""
+    keyed: list[tuple[int, int, int, Observation | Feedback]] = [
+        (round(obs.t_s * 1e9), 1, i, obs) for i, obs in enumerate(observations)
+    ]
+    keyed += [(feedback_time_ns(rec), 0, i, rec) for i, rec in enumerate(feedback)]
+    return [item for *_, item in sorted(keyed, key=lambda k: k[:3])]
 
 
 def _copy(theta: Array | None) -> Array | None:
