@@ -14,7 +14,11 @@ from collections.abc import Callable  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import NoReturn  # noqa: E402
 
+import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from numpy.typing import NDArray  # noqa: E402
+
+from phri_data.schema.feedback import Feedback  # noqa: E402
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SHARED_DATASETS = Path(
@@ -72,3 +76,61 @@ def corl_small(shared_datasets: Path, tmp_path_factory: pytest.TempPathFactory) 
         only=["corl2017-p0[0-2]-cup-*", "corl2017-p0[0-2]-table-*"],
     )
     return out
+
+
+def make_feedback(seed: int = 0, n_features: int = 4) -> list[Feedback]:
+    """Hand-built feedback records of every kind (two comparisons, a demonstration, an e-stop)
+    with random finite values, in feedback-time order; a waypoint path may be empty."""
+    from phri_data.schema.feedback import ComparisonRecord, DemonstrationRecord, EStopRecord
+
+    rng = np.random.default_rng(seed)
+
+    def path(
+        t0_ns: int, w: int
+    ) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]:
+        t = t0_ns + np.arange(w, dtype=np.int64) * 250_000_000
+        return rng.normal(size=(w, 7)), t, rng.normal(size=(w, 3))
+
+    def comparison(index: int, t_ns: int, w_a: int, w_b: int) -> ComparisonRecord:
+        qa, ta, ea = path(t_ns, w_a)
+        qb, tb, eb = path(t_ns, w_b)
+        return ComparisonRecord(
+            index=index,
+            t_ns=t_ns,
+            response_time_ns=1_500_000_001 + index,
+            query=("random", "active")[index % 2],
+            chosen=index % 2,
+            waypoints_a_rad=qa,
+            waypoint_t_a_ns=ta,
+            ee_path_a_world_m=ea,
+            phi_a=rng.normal(size=n_features),
+            waypoints_b_rad=qb,
+            waypoint_t_b_ns=tb,
+            ee_path_b_world_m=eb,
+            phi_b=rng.normal(size=n_features) * 1e-300,
+        )
+
+    q, t, ee = path(2_000_000_000, 13)
+    demo = DemonstrationRecord(
+        index=0,
+        t_start_ns=2_000_000_000,
+        t_end_ns=int(t[-1]),
+        waypoints_rad=q,
+        waypoint_t_ns=t,
+        ee_path_world_m=ee,
+        phi=rng.normal(size=n_features),
+    )
+    stop = EStopRecord(
+        index=0,
+        t_ns=6_000_000_007,
+        reason="keep-out",
+        q_rad=rng.normal(size=7),
+        ee_pos_world_m=rng.normal(size=3),
+    )
+    return [demo, stop, comparison(0, 8_000_000_000, 21, 17), comparison(1, 11_000_000_000, 0, 5)]
+
+
+@pytest.fixture(name="make_feedback", scope="session")
+def make_feedback_fixture() -> Callable[..., list[Feedback]]:
+    """`make_feedback` as a fixture (records of every feedback kind, built by hand)."""
+    return make_feedback

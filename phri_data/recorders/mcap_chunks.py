@@ -84,6 +84,7 @@ def file_preamble(
             schema_id=schema_id[t.schema_name],
         )
         for t in TOPICS
+        if t.name in channel_ids
     ]
     head = MAGIC + serialise(Header(profile="ros2", library=library), *schemas, *channels)
     meta = serialise(Metadata(name="session", metadata=dict(metadata)))

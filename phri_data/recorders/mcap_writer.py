@@ -1,8 +1,10 @@
 """Chunked MCAP writer of one session (profile ``ros2``, CDR messages, zstd chunks of ~1 MiB).
 
-File layout (MCAP spec v0): magic, Header, every Schema and Channel of `TOPICS` (in the data
-section, outside chunks, so a truncated file still describes its channels), Metadata "session",
-Attachment "config.json", then Chunks each followed by its MessageIndex records; `close` adds
+File layout (MCAP spec v0): magic, Header, every Schema and Channel of `TOPICS` but the
+`DEFERRED_TOPICS` (in the data section, outside chunks, so a truncated file still describes its
+channels), Metadata "session", Attachment "config.json", then Chunks each followed by its
+MessageIndex records (a deferred topic's Channel record comes between two chunks, before its
+first message: a session without feedback has the bytes of format 2.0.0); `close` adds
 DataEnd, the summary (Schemas, Channels, Statistics, ChunkIndexes, AttachmentIndex,
 MetadataIndex, SummaryOffsets), Footer and magic.
 
@@ -32,6 +34,7 @@ import zstandard
 from mcap.opcode import Opcode
 from mcap.records import (
     AttachmentIndex,
+    Channel,
     ChunkIndex,
     DataEnd,
     MetadataIndex,
@@ -52,7 +55,8 @@ from phri_data.recorders.mcap_chunks import (
 )
 from phri_data.schema import cdr, topics
 from phri_data.schema.advice import AdviceRecord
-from phri_data.schema.feedback import ComparisonRecord, DemonstrationRecord, EStopRecord
+from phri_data.schema.feedback import ComparisonRecord, DemonstrationRecord, EStopRecord, Feedback
+from phri_data.schema.feedback_codec import feedback_message
 from phri_data.schema.records import (
     EventRecord,
     HandBlock,
@@ -61,7 +65,7 @@ from phri_data.schema.records import (
     ThetaRecord,
     check_arrays,
 )
-from phri_data.schema.topics import TOPICS, WORLD_FRAME, JointOrigin
+from phri_data.schema.topics import DEFERRED_TOPICS, TOPICS, WORLD_FRAME, JointOrigin
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -127,6 +131,7 @@ class SessionMcapWriter:
         self._zstd = zstandard.ZstdCompressor(level=compression_level, threads=0)
         self._channel = {t.name: i + 1 for i, t in enumerate(TOPICS)}
         self._count = dict.fromkeys(self._channel.values(), 0)
+        self._registered: set[str] = set()  # topics whose Channel record is written
         self._last_t = dict.fromkeys(self._channel.values(), 0)
         self._f: IO[bytes] | None = None
         self._out: _ChunkFile | None = None
@@ -168,8 +173,10 @@ class SessionMcapWriter:
         except OSError as err:
             raise RecorderError(f"cannot create session file {self.path}: {err}") from err
         self._out = _ChunkFile(self._f, self._zstd, self.path, self._faults)
-        pre = file_preamble(self._channel, self.metadata, self.config_json, LIBRARY)
-        self._schemas, self._channels = pre.schemas, pre.channels
+        self._registered = set(self._channel) - DEFERRED_TOPICS
+        preamble_ids = {name: self._channel[name] for name in sorted(self._registered)}
+        pre = file_preamble(preamble_ids, self.metadata, self.config_json, LIBRARY)
+        self._schemas, self._channels = pre.schemas, list(pre.channels)
         self._meta_indexes.append(pre.metadata_index)
         self._att_indexes.append(pre.attachment_index)
         self._emit(pre.data)
@@ -289,16 +296,24 @@ class SessionMcapWriter:
         self._add_all([topics.advice_message(rec)])
 
     def write_comparison(self, rec: ComparisonRecord) -> None:
-        """/human/comparison (issue 16: being built)."""
-        raise NotImplementedError("comparison topic not written yet")
+        """/human/comparison at the answer's time (t_ns + response_time_ns): JSON of the record
+        (`phri_data.schema.feedback_codec`)."""
+        self._add_feedback(rec)
 
     def write_demonstration(self, rec: DemonstrationRecord) -> None:
-        """/human/demonstration (issue 16: being built)."""
-        raise NotImplementedError("demonstration topic not written yet")
+        """/human/demonstration at t_end_ns: JSON of the record."""
+        self._add_feedback(rec)
 
     def write_estop(self, rec: EStopRecord) -> None:
-        """/human/estop (issue 16: being built)."""
-        raise NotImplementedError("e-stop topic not written yet")
+        """/human/estop at t_ns: JSON of the record."""
+        self._add_feedback(rec)
+
+    def _add_feedback(self, rec: Feedback) -> None:
+        try:
+            message = feedback_message(rec)
+        except SchemaError as err:
+            raise SchemaError(f"{self.path}: {err}") from err
+        self._add_all([message])
 
     # ------------------------------------------------------------------ internals
 
@@ -412,6 +427,9 @@ class SessionMcapWriter:
         """Append low-rate messages to the pending chunk (cut when it reaches the target); the
         index entries of the messages between two cuts are added per channel in one call."""
         self._file()
+        for name in dict.fromkeys(m[0] for m in messages):
+            if name not in self._registered:
+                self._register(name)
         batch = _MessageBatch(self._pending.size)
         try:
             for topic_name, t_ns, payload in messages:
@@ -428,6 +446,25 @@ class SessionMcapWriter:
                     batch = _MessageBatch(self._pending.size)
         finally:
             batch.commit(self._pending)
+
+    def _register(self, name: str) -> None:
+        """Add the Channel of a `DEFERRED_TOPICS` topic before its first message: the pending
+        chunk is cut, so the Channel record lies outside chunks like the others."""
+        if name not in self._channel:
+            raise RecorderError(f"{self.path}: {name!r} is not a session topic")
+        t = topics.topic(name)
+        schema_id = next(s.id for s in self._schemas if s.name == t.schema_name)
+        channel = Channel(
+            id=self._channel[name],
+            topic=name,
+            message_encoding=t.message_encoding,
+            metadata={},
+            schema_id=schema_id,
+        )
+        self._cut_chunk()
+        self._emit(serialise(channel))
+        self._channels = sorted([*self._channels, channel], key=lambda c: c.id)
+        self._registered.add(name)
 
     def _cut_chunk(self) -> None:
         """Compress the pending messages into a Chunk, write it and its MessageIndex records."""

@@ -23,6 +23,7 @@ import numpy as np
 from phri_data.errors import SchemaError
 from phri_data.schema import cdr, cdr_generic, records
 from phri_data.schema.advice import AdviceRecord, advice_json
+from phri_data.schema.feedback_codec import FEEDBACK_TOPICS
 from phri_data.schema.records import EventRecord, HandBlock, PlanRecord, ThetaRecord
 from phri_data.schema.ros2_types import SCHEMAS
 
@@ -140,12 +141,34 @@ TOPICS: Final[tuple[Topic, ...]] = (
         "on advice",
         "AdviceRecord (an option learner's advice) as compact JSON with sorted keys",
     ),
+    Topic(
+        FEEDBACK_TOPICS["comparison"],
+        "std_msgs/msg/String",
+        "on answer",
+        "ComparisonRecord as compact JSON with sorted keys (phri_data.schema.feedback_codec)",
+    ),
+    Topic(
+        FEEDBACK_TOPICS["demonstration"],
+        "std_msgs/msg/String",
+        "on demonstration end",
+        "DemonstrationRecord as compact JSON with sorted keys (phri_data.schema.feedback_codec)",
+    ),
+    Topic(
+        FEEDBACK_TOPICS["estop"],
+        "std_msgs/msg/String",
+        "on e-stop",
+        "EStopRecord as compact JSON with sorted keys (phri_data.schema.feedback_codec)",
+    ),
 )
 """Every channel of a session MCAP, in channel-id order (ids 1, 2, ...)."""
 
-OPTIONAL_TOPICS: Final = frozenset({"/human/advice"})
-"""Topics added after 1.0.0 that a session file may lack: the files of older formats have no
-channel for them (/human/advice: 1.5.0)."""
+DEFERRED_TOPICS: Final = frozenset(FEEDBACK_TOPICS.values())
+"""Topics whose Channel record the writer adds at their first message (2.1.0 feedback), so a
+session without feedback has no such channel and its file is the same bytes as before."""
+
+OPTIONAL_TOPICS: Final = frozenset({"/human/advice"}) | DEFERRED_TOPICS
+"""Topics a session file may lack: the files of older formats have no channel for them
+(/human/advice: 1.5.0), and the `DEFERRED_TOPICS` (2.1.0) exist only once used."""
 
 TOPIC_BY_NAME: Final[Mapping[str, Topic]] = MappingProxyType({t.name: t for t in TOPICS})
 

@@ -1,6 +1,6 @@
 """The /human/advice channel (added in 1.5.0): every new session file has it, and a session
 file without it (an older format's) still passes `check_session_mcap`; other channels stay
-required."""
+required (the feedback channels of 2.1.0 appear only with feedback)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from phri_data.datasets.integrity.verify import EXPECTED_TOPICS, check_session_m
 from phri_data.recorders import mcap_chunks, mcap_writer
 from phri_data.recorders.config import SessionConfig
 from phri_data.recorders.session import run_session
-from phri_data.schema.topics import OPTIONAL_TOPICS, TOPICS
+from phri_data.schema.topics import DEFERRED_TOPICS, OPTIONAL_TOPICS, TOPICS
 
 
 def _record(path: Path) -> bytes:
@@ -32,8 +32,9 @@ def _record(path: Path) -> bytes:
 def test_a_new_file_has_every_channel(tmp_path: Path) -> None:
     check = check_session_mcap(_record(tmp_path / "new.mcap"), "new.mcap")
     assert check.ok, check.findings
-    assert check.topics == EXPECTED_TOPICS and "/human/advice" in check.topics
-    assert {"/human/advice"} == OPTIONAL_TOPICS
+    assert "/human/advice" in check.topics
+    assert set(EXPECTED_TOPICS) - set(check.topics) == DEFERRED_TOPICS  # no feedback recorded
+    assert {"/human/advice"} | DEFERRED_TOPICS == OPTIONAL_TOPICS
 
 
 @pytest.mark.parametrize(

@@ -58,6 +58,9 @@ def test_topic_table_matches_design() -> None:
         "/learner/theta": "std_msgs/msg/Float64MultiArray",
         "/events": "std_msgs/msg/String",
         "/human/advice": "std_msgs/msg/String",
+        "/human/comparison": "std_msgs/msg/String",
+        "/human/demonstration": "std_msgs/msg/String",
+        "/human/estop": "std_msgs/msg/String",
     }
     assert {t.name: t.schema_name for t in topics.TOPICS} == expected
     assert len(topics.TOPICS) == len(expected)  # no duplicates
