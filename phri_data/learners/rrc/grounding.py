@@ -1,0 +1,124 @@
+"""The choice sets C of corrections, demonstrations and e-stops, as features Φ (·, F).
+
+Each grounding ψ maps a choice to a trajectory (W, 7) rad whose features (cost form) come from
+``context.features`` (Jeon, Milli & Dragan, NeurIPS 2020, Table 1). C is infinite for these
+kinds; it is approximated by samples (the paper's own suggestion, Sec. 3), drawn from the
+learner's generator so that a seed fixes them:
+
+* correction: the observed push u_H (7,) N·m and N pushes of the same magnitude ‖u_H‖ in
+  uniformly random directions, each deforming the same plan by the learner profile's rule
+  (``context.deform``, Bajcsy et al., CoRL 2017). Equal effort makes the effort term
+  λ‖ξ_H − ξ_R‖² of Bajcsy et al.'s observation model the same for every c, so it cancels; and
+  a set centred on no correction, not on the observed one, is what makes the observed
+  direction informative (a set symmetric about the observed push would cancel it).
+* demonstration: the demonstrated path and N deformations of it, each a push of
+  ``step_rad`` in a random joint direction at a random waypoint, shaped by the deformation
+  vector H over n waypoints (`phri_data.planning.deformation`, μ = 1 rad per unit push); the
+  end points never move.
+* e-stop: stopping times on the task's waypoint grid and the logged one; ψ(t) = the robot's
+  nominal trajectory (executed samples up to the stop, then the plan in force) up to t, then
+  holding q(t) (the paper's "trajectory up to t, then stay").
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+
+from phri_data.learners.base import Array, LearnerContext, Observation
+from phri_data.planning.deformation import deformation_displacement
+from phri_data.planning.trajectory import Trajectory
+
+Features = Callable[[Array], Array]
+
+
+def equal_effort_torques(tau_Nm: Array, n: int, rng: np.random.Generator) -> Array:
+    """(n, 7) N·m: torques of norm ‖tau_Nm‖ in directions uniform on the sphere."""
+    directions = rng.standard_normal((n, len(tau_Nm)))
+    norms = np.linalg.norm(directions, axis=1, keepdims=True)
+    return np.asarray(
+        float(np.linalg.norm(tau_Nm)) * directions / np.maximum(norms, 1e-300), dtype=np.float64
+    )
+
+
+def correction_choices(
+    context: LearnerContext,
+    plan: Trajectory,
+    obs: Observation,
+    mu: float,
+    n_deform: int,
+    n_samples: int,
+    rng: np.random.Generator,
+) -> tuple[Trajectory, Array] | None:
+    """(ξ_H of the observed push, Φ (1 + N, F) with the observed choice in row 0) of one
+    interacting sample, or None when the profile makes no update at it (the alternatives are
+    drawn only then, so a no-update sample consumes no randomness)."""
+    observed = context.deform(plan, obs, mu, n_deform)
+    if observed is None:
+        return None
+    rows = [context.features(observed[1].waypoints_rad)]
+    for tau in equal_effort_torques(obs.tau_human_Nm, n_samples, rng):
+        alternative = context.deform(plan, replace(obs, tau_human_Nm=tau), mu, n_deform)
+        if alternative is not None:
+            rows.append(context.features(alternative[1].waypoints_rad))
+    return observed[1], np.asarray(np.stack(rows), dtype=np.float64)
+
+
+def demonstration_choices(
+    features: Features,
+    waypoints_rad: Array,
+    n_samples: int,
+    step_rad: float,
+    n_deform: int,
+    rng: np.random.Generator,
+) -> Array:
+    """Φ (1 + N, F): the demonstrated path (W, 7) in row 0, then N deformations of it (none
+    when W < 3: no interior waypoint to move)."""
+    path = np.asarray(waypoints_rad, dtype=np.float64)
+    rows = [features(path)]
+    n_points = path.shape[0]
+    if n_points >= 3:
+        for _ in range(n_samples):
+            push = equal_effort_torques(np.full(path.shape[1], step_rad / 7**0.5), 1, rng)[0]
+            start = int(rng.integers(1, n_points - 1))
+            rows.append(
+                features(path + deformation_displacement(n_points, push, start, 1.0, n_deform))
+            )
+    return np.asarray(np.stack(rows), dtype=np.float64)
+
+
+def nominal_positions(
+    times_s: Array, executed_t_s: Array, executed_q_rad: Array, plan: Trajectory, t_stop_s: float
+) -> Array:
+    """(T, 7) rad at times_s: the executed samples (M,) / (M, 7) for t ≤ t_stop_s, the plan in
+    force after it (linear interpolation, held at the ends)."""
+    times = np.asarray(times_s, dtype=np.float64)
+    out = np.empty((len(times), executed_q_rad.shape[1]))
+    before = times <= t_stop_s
+    for j in range(out.shape[1]):
+        out[before, j] = np.interp(times[before], executed_t_s, executed_q_rad[:, j])
+        out[~before, j] = np.interp(times[~before], plan.t_s, plan.waypoints_rad[:, j])
+    return out
+
+
+def estop_choices(
+    features: Features,
+    grid_t_s: Array,
+    executed_t_s: Array,
+    executed_q_rad: Array,
+    plan: Trajectory,
+    t_stop_s: float,
+) -> tuple[Array, int]:
+    """(Φ (S, F) of "run to t_k, then stay" for each candidate stopping time t_k, the row of
+    t_stop_s). Candidates: the grid times grid_t_s (W,) s after 0 and t_stop_s itself; the
+    trajectory is sampled on the grid. executed_* must end at (t_stop_s, q at the stop)."""
+    grid = np.asarray(grid_t_s, dtype=np.float64)
+    stops = np.unique(np.append(grid[grid > 0.0], t_stop_s))
+    held_times = np.minimum(grid[None, :], stops[:, None])  # (S, W)
+    positions = nominal_positions(
+        held_times.ravel(), executed_t_s, executed_q_rad, plan, t_stop_s
+    ).reshape(len(stops), len(grid), -1)
+    phi = np.stack([features(held) for held in positions])
+    return np.asarray(phi, dtype=np.float64), int(np.searchsorted(stops, t_stop_s))
