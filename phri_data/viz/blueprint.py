@@ -20,8 +20,9 @@ FORCE_PANEL_NAMES: Final[Mapping[ForceSource, str]] = {
 def default_blueprint(features: Sequence[str], force: ForceSource = "wrench") -> rrb.Blueprint:
     """3D view in the ``world`` frame (arm from the URDF and /tf, force, hand, paths, scene),
     the force panel (‖F_H‖ in N, or ‖τ_H‖ in N·m for a session without a wrench: ``force``),
-    one θ̂ plot per feature (every learner + θ*), the session facts and the event log; the
-    time panel opens on the session-time duration timeline (`TIMELINE`, s)."""
+    one θ̂ plot per feature (every learner + θ*), the session facts and the event log (events
+    and feedback: everything under ``/events``); the time panel opens on the session-time
+    duration timeline (`TIMELINE`, s)."""
     theta_views = [
         rrb.TimeSeriesView(origin=f"{PLOTS_ROOT}/theta/{f}", name=f"θ̂ {f}") for f in features
     ]

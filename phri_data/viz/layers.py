@@ -19,11 +19,15 @@ of ``/ee_pose`` and the root of ``/tf_static``); plots live under `PLOTS_ROOT`.
 | ``/world/scene/*`` | Boxes3D, Cylinders3D, Ellipsoids3D, Arrows3D | table, keep-out, start/goal |
 | ``/plots/theta/<feature>/<learner>`` | Scalars | θ̂(t) per learner; ``.../true`` is θ* |
 | ``/events/log`` | TextLog | corrections (start/end), replans, goal reached, advice |
-| ``/session/info`` | TextDocument | task, learner, human model and parameters |
+| ``/world/feedback/comparison`` | LineStrips3D | compared EE paths, chosen one highlighted (3) |
+| ``/world/feedback/demonstration`` | LineStrips3D | each demonstrated EE path (3) |
+| ``/world/feedback/estop`` | Points3D | each e-stop at the EE position of the stop (3) |
+| ``/events/feedback`` | TextLog | comparisons, demonstrations, e-stops on the timeline (3) |
+| ``/session/info`` | TextDocument | task, learner, human model and parameters, feedback counts |
 
 (1) a simulated session, or any with a nonzero wrench; (2) instead, another session whose
 wrench is absent or all zero but whose human joint torques are not (`force_source`: the
-imported study sessions).
+imported study sessions); (3) a session with feedback records (`phri_data.viz.feedback_layers`).
 """
 
 from __future__ import annotations

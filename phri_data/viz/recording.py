@@ -9,7 +9,8 @@
    joint plots, on the session-time duration timeline (`phri_data.viz.timeline.send_mcap`).
 3. `phri_data.viz.layers` adds force arrows (or, for a session without a wrench, ‖τ_H‖), the
    hand and its prediction, the paths, the task scene, θ̂ per learner (also from an
-   evaluation's ``thetas.parquet``), events and the metadata panel, all as columns on the same
+   evaluation's ``thetas.parquet``), events, the feedback records (comparisons, demonstrations,
+   e-stops: `phri_data.viz.feedback_layers`) and the metadata panel, all as columns on the same
    timeline, and `phri_data.viz.blueprint` lays them out.
 
 Steps 1-3 of one session are `send_session` + `send_session_layers`, which a campaign view
@@ -40,7 +41,7 @@ import rerun as rr
 from phri_data.errors import ViewerError
 from phri_data.store.mcapfile.recovery import RecoveryReport, recover_mcap
 from phri_data.store.mcapfile.scan import has_footer, scan_mcap
-from phri_data.viz import layers
+from phri_data.viz import feedback_layers, layers
 from phri_data.viz.blueprint import default_blueprint
 from phri_data.viz.evaluation import evaluation_thetas
 from phri_data.viz.scene import task_scene
@@ -277,10 +278,12 @@ def send_session_layers(
         layers.send_scene(rec, scene)
     layers.send_thetas(rec, features, series, streams.theta_star, streams.t_range_ns)
     layers.send_events(rec, streams.events)
+    feedback_layers.send_feedback(rec, streams)
 
 
 def info_markdown(streams: SessionStreams, learners: tuple[str, ...], recovery: str | None) -> str:
-    """The metadata panel: session facts, human-model parameters, θ series, recovery note."""
+    """The metadata panel: session facts, human-model parameters, θ series, feedback records
+    per kind, recovery note."""
     facts = dict(streams.facts)
     params = _json_object(facts.pop("human_params", ""))
     lines = [f"# Session `{facts.get('session_id', '?')}`", ""]
@@ -293,6 +296,9 @@ def info_markdown(streams: SessionStreams, learners: tuple[str, ...], recovery: 
         lines += ["|---|---|"] + [f"| {k} | {_fmt(v)} |" for k, v in sorted(params.items())]
     if learners:
         lines += ["", "## θ̂ series", ""] + [f"- {name}" for name in learners]
+    counts = feedback_layers.feedback_counts(streams.feedback)
+    if counts:
+        lines += ["", "## Feedback", ""] + [f"- {kind}: {n}" for kind, n in counts.items()]
     return "\n".join(lines) + "\n"
 
 

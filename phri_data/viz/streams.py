@@ -6,7 +6,8 @@ they are decoded in one numpy pass with the writer's own templates
 events, advice) are read with the session decoder's own readers (`phri_data.schema.cdr_read`),
 one decoder per layout. Messages of any other layout (another writer, a different frame id, a
 big-endian payload, another type) go through ``mcap_ros2``'s generic decoder, so a foreign but
-well-typed file still views.
+well-typed file still views. The optional feedback topics (comparisons, demonstrations, e-stops)
+are decoded into their records by `phri_data.viz.feedback_streams`.
 
 Every time is int64 ns of the MCAP log time (sim time since the session start for recorded
 sessions); positions are world frame (m), z up; covariances m².
@@ -28,8 +29,14 @@ from numpy.typing import NDArray
 from phri_data.errors import DatasetError, ViewerError
 from phri_data.robot.description import JOINT_NAMES
 from phri_data.schema import cdr, cdr_read
+from phri_data.schema.feedback import Feedback
 from phri_data.schema.topics import WORLD_FRAME
 from phri_data.store.mcapfile.scan import McapScan
+from phri_data.viz.feedback_streams import (
+    FEEDBACK_VIEW_TOPICS,
+    decode_feedback_topics,
+    last_time_ns,
+)
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -46,6 +53,7 @@ VIEW_TOPICS: Final = (
     "/learner/theta",
     "/events",
     "/human/advice",
+    *FEEDBACK_VIEW_TOPICS,
 )
 """Topics `phri view` decodes itself (the rest is left to Rerun's MCAP importer)."""
 
@@ -67,7 +75,9 @@ class SessionStreams:
 
     ee_* (N,) ns / (N, 3) m; wrench_* (N,) ns / (N, 6) [F N, τ N·m] at the EE in world axes;
     tau_human_* (N,) ns / (N, 7) N·m; hand_measured_* (M,) / (M, 3); hand_predicted_* (M,),
-    (M, 3), (M, 3, 3) m²; theta_* (K,) ns / (K, F); events: (t_ns, JSON object) in time order.
+    (M, 3), (M, 3, 3) m²; theta_* (K,) ns / (K, F); events: (t_ns, JSON object) in time order;
+    feedback: the comparison, demonstration and e-stop records (`feedback_streams`), their times
+    those of their own session, drawn ``feedback_offset_ns`` (ns) later.
     """
 
     facts: dict[str, str]
@@ -87,6 +97,8 @@ class SessionStreams:
     theta_t_ns: I64
     theta: F64
     events: list[tuple[int, dict[str, Any]]] = field(default_factory=list)
+    feedback: tuple[Feedback, ...] = ()
+    feedback_offset_ns: int = 0
 
     @property
     def feature_names(self) -> list[str]:
@@ -104,7 +116,8 @@ class SessionStreams:
 
     def shifted(self, offset_ns: int) -> SessionStreams:
         """The same streams with ``offset_ns`` (int64 ns) added to every time (the event
-        objects keep their own ``t_ns``: the time within their session)."""
+        objects and feedback records keep their own times, within their session;
+        ``feedback_offset_ns`` grows by ``offset_ns``)."""
         d = np.int64(offset_ns)
 
         def paths(p: TimedPaths) -> TimedPaths:
@@ -121,12 +134,17 @@ class SessionStreams:
             plans={kind: paths(p) for kind, p in self.plans.items()},
             theta_t_ns=self.theta_t_ns + d,
             events=[(t + offset_ns, event) for t, event in self.events],
+            feedback_offset_ns=self.feedback_offset_ns + offset_ns,
         )
 
     @property
     def t_range_ns(self) -> tuple[int, int]:
-        """(first, last) log time over the decoded streams; (0, 0) when empty."""
+        """(first, last) log time over the decoded streams and the feedback (a comparison
+        asked after the task is answered after its last sample); (0, 0) when empty."""
         times = [t for t in (self.ee_t_ns, self.wrench_t_ns, self.theta_t_ns) if t.size]
+        feedback_end = last_time_ns(self.feedback)
+        if feedback_end is not None:
+            times.append(np.array([feedback_end + self.feedback_offset_ns], dtype=np.int64))
         if not times:
             return (0, 0)
         return (min(int(t[0]) for t in times), max(int(t[-1]) for t in times))
@@ -169,6 +187,7 @@ def decode_streams(scan: McapScan) -> SessionStreams:
         theta_t_ns=theta_t,
         theta=theta,
         events=_events(scan, decoder),
+        feedback=decode_feedback_topics(scan),
     )
 
 

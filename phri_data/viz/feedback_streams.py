@@ -1,0 +1,67 @@
+"""Read a session MCAP's feedback topics (comparisons, demonstrations, e-stops) for the viewer.
+
+The topics are those of `phri_data.schema.feedback_codec.FEEDBACK_TOPICS`; each message is
+decoded with the codec's own `decode_feedback` (the exact inverse of what the recorder wrote),
+so the viewer draws the records themselves (`phri_data.schema.feedback`). The topics are
+optional: a session without them has no feedback and views exactly as before.
+
+The records keep the times of their own session (int64 ns since its start); a campaign view
+adds its episode offset when it draws them (`SessionStreams.feedback_offset_ns`), as the event
+objects keep their own ``t_ns``.
+"""
+
+from __future__ import annotations
+
+from typing import Final
+
+from phri_data.errors import ViewerError
+from phri_data.schema.feedback import (
+    FEEDBACK_KINDS,
+    DemonstrationRecord,
+    Feedback,
+    feedback_kind,
+    feedback_time_ns,
+)
+from phri_data.schema.feedback_codec import FEEDBACK_TOPICS, decode_feedback
+from phri_data.store.mcapfile.scan import McapScan
+
+FEEDBACK_VIEW_TOPICS: Final = tuple(FEEDBACK_TOPICS.values())
+"""The feedback topics `phri view` decodes (``/human/comparison``, ``/human/demonstration``,
+``/human/estop``)."""
+
+
+def decode_feedback_topics(scan: McapScan) -> tuple[Feedback, ...]:
+    """Every feedback record of ``scan``, ordered by `feedback_order`; () without the topics.
+
+    Raises ViewerError naming the file, topic and log time of a message that does not decode.
+    """
+    records = []
+    for topic in FEEDBACK_VIEW_TOPICS:
+        for t_ns, payload in scan.messages.get(topic, []):
+            try:
+                records.append(decode_feedback(topic, payload))
+            except Exception as err:  # a malformed payload must not crash the viewer
+                raise ViewerError(
+                    f"{scan.path}: topic {topic}: message at log time {t_ns} ns does not decode "
+                    f"as a {topic.rsplit('/', 1)[-1]} record: {err}"
+                ) from err
+    return tuple(sorted(records, key=feedback_order))
+
+
+def feedback_order(record: Feedback) -> tuple[int, int, int]:
+    """Sort key: when the feedback reached the robot (`feedback_time_ns`, ns), then the
+    `FEEDBACK_KINDS` order, then the record's ``index``."""
+    return (feedback_time_ns(record), FEEDBACK_KINDS.index(feedback_kind(record)), record.index)
+
+
+def shown_time_ns(record: Feedback) -> int:
+    """When the viewer first draws a record (ns, its session's time): a comparison's pair when
+    it was shown, a demonstration at its start, an e-stop at its press."""
+    if isinstance(record, DemonstrationRecord):
+        return record.t_start_ns
+    return record.t_ns
+
+
+def last_time_ns(records: tuple[Feedback, ...]) -> int | None:
+    """The latest `feedback_time_ns` of ``records`` (ns), None when there is none."""
+    return max((feedback_time_ns(r) for r in records), default=None)
