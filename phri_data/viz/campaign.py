@@ -3,12 +3,14 @@
 A campaign (``phri record --episodes K``) is K sessions of one dataset that share
 ``campaign_id`` in ``tables/sessions.parquet`` and are numbered by ``episode``. Its recording
 holds them all, in episode order, on the one duration timeline `TIMELINE`, each episode's
-times shifted by the summed durations of the episodes before it:
+times shifted by the summed lengths of the episodes before it:
 
-    start_e = Σ_{j<e} round(duration_s_j · 1e9)   (int64 ns)
+    start_e = Σ_{j<e} max(round(duration_s_j · 1e9), feedback_end_j)   (int64 ns)
 
-Each episode's ``duration_s`` (s, from sessions.parquet) is rounded to whole ns once and the
-shifts are integer sums, so no float error builds up over the episodes; episode e's own time t
+Each episode's ``duration_s`` (s, from sessions.parquet) is rounded to whole ns once;
+feedback_end_j (ns) is the time of episode j's last feedback record, 0 without (comparisons
+asked after the task are answered after its end: `placed_episode`). The shifts are integer
+sums, so no float error builds up over the episodes; episode e's own time t
 (ns since its start) is ``start_e + t`` on the axis, for the arm (Rerun's importer,
 `phri_data.viz.timeline.send_mcap`) and every layer alike, so the arm, the plots and θ̂ run on
 from episode 0 to K − 1. An episode's last messages at t = duration (its end events, last
@@ -24,6 +26,7 @@ episodes share and, per episode, the facts that differ.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import tempfile
@@ -40,6 +43,7 @@ from phri_data.datasets.reader import Dataset, open_dataset
 from phri_data.errors import ViewerError
 from phri_data.viz import layers
 from phri_data.viz.blueprint import default_blueprint
+from phri_data.viz.feedback_streams import last_time_ns
 from phri_data.viz.recording import (
     LoadedSession,
     Target,
@@ -47,6 +51,7 @@ from phri_data.viz.recording import (
     send_session,
     send_session_layers,
 )
+from phri_data.viz.streams import SessionStreams
 from phri_data.viz.timeline import time_column
 
 EPISODE_LOG: Final = "/events/episode"
@@ -66,8 +71,9 @@ format."""
 
 @dataclass(frozen=True)
 class Episode:
-    """One episode: its number, session, MCAP, start on the campaign axis and duration (both
-    int64 ns) and its sessions.parquet row."""
+    """One episode: its number, session, MCAP, start on the campaign axis and length there (both
+    int64 ns: its duration, or up to its last feedback, `placed_episode`) and its
+    sessions.parquet row."""
 
     episode: int
     session_id: str
@@ -87,7 +93,7 @@ class Campaign:
 
     @property
     def duration_ns(self) -> int:
-        """Summed episode durations (ns): the end of the last episode on the axis."""
+        """Summed episode lengths (ns): the end of the last episode on the axis."""
         last = self.episodes[-1]
         return last.start_ns + last.duration_ns
 
@@ -120,7 +126,9 @@ def shown_ids(ids: Sequence[str]) -> str:
 def resolve_campaign(path: Path, campaign_id: str) -> Campaign:
     """The campaign ``campaign_id`` of the dataset folder ``path``; ViewerError (one line
     naming the bad value) for a file, an unknown id (listing the valid ones), a dataset
-    without campaigns, a repeated or missing episode number, a bad duration or a missing MCAP."""
+    without campaigns, a repeated or missing episode number, a bad duration or a missing MCAP.
+    Its episodes start at their summed durations; `build_campaign_rrd` moves those after one
+    whose feedback outlasts its task (`placed_episode`)."""
     if not path.exists():
         raise ViewerError(f"{path}: no such file or dataset folder")
     if not path.is_dir():
@@ -181,20 +189,22 @@ def build_campaign_rrd(
     one episode."""
     rec = open_recording(campaign.campaign_id, target)
     loaded: list[LoadedSession] = []
+    placed: list[Episode] = []
     with tempfile.TemporaryDirectory(prefix="phri-view-") as tmp:
         try:
             for i, episode in enumerate(campaign.episodes):
                 scratch = Path(tmp) / f"e{i}"
                 scratch.mkdir()
-                one = send_session(
-                    rec, episode.mcap_path, scratch, evaluation_dir, episode.start_ns
-                )
+                start = placed[-1].start_ns + placed[-1].duration_ns if placed else 0
+                one = send_session(rec, episode.mcap_path, scratch, evaluation_dir, start)
                 if not loaded:
                     first = one.streams
                     force = layers.force_source(first)
                     rec.send_blueprint(default_blueprint(first.feature_names, force))
                 send_session_layers(rec, one.streams, one.series)
                 loaded.append(one)
+                placed.append(placed_episode(episode, start, one.streams))
+            campaign = dataclasses.replace(campaign, episodes=tuple(placed))
             send_episode_markers(rec, campaign.episodes)
             labels = tuple(dict.fromkeys(s.label for one in loaded for s in one.series))
             layers.send_info(rec, campaign_markdown(campaign, loaded, labels))
@@ -211,6 +221,14 @@ def build_campaign_rrd(
     return CampaignResult(
         rrd_path, campaign.campaign_id, sessions, campaign.duration_ns, labels, recoveries
     )
+
+
+def placed_episode(episode: Episode, start_ns: int, streams: SessionStreams) -> Episode:
+    """``episode`` at ``start_ns`` on the axis, its length the longer of its duration and its
+    last feedback's time (ns; comparisons asked after the task are answered after its end)."""
+    feedback_end = last_time_ns(streams.feedback)
+    length = max(episode.duration_ns, feedback_end or 0)
+    return dataclasses.replace(episode, start_ns=start_ns, duration_ns=length)
 
 
 def send_episode_markers(rec: rr.RecordingStream, episodes: Sequence[Episode]) -> None:
@@ -236,7 +254,7 @@ def campaign_markdown(
         f"# Campaign `{campaign.campaign_id}`",
         "",
         f"{len(episodes)} episodes, {total_s:.3f} s in all on `session_time`: each episode "
-        "starts at the summed durations of the episodes before it.",
+        "starts where the one before it ends (its duration, or its last feedback if later).",
         "",
     ]
     for e, one in zip(episodes, loaded, strict=True):

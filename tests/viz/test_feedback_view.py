@@ -22,6 +22,7 @@ from phri_data.robot.kinematics import ArmKinematics
 from phri_data.schema.feedback import ComparisonRecord, DemonstrationRecord, EStopRecord
 from phri_data.schema.records import PlanRecord, StepBlock
 from phri_data.store.mcapfile.scan import McapScan
+from phri_data.viz.campaign import Episode, placed_episode
 from phri_data.viz.feedback_layers import (
     CHOSEN_RADIUS_M,
     COMPARISON_ENTITY,
@@ -255,3 +256,13 @@ def test_campaign_shift_moves_the_feedback_and_keeps_the_records(kin: ArmKinemat
     moved = streams.shifted(10 * NS).shifted(NS)
     assert moved.feedback is records and moved.feedback_offset_ns == 11 * NS
     assert moved.t_range_ns == (11 * NS, 17_400_000_000)
+
+
+def test_a_campaign_episode_lasts_until_its_last_feedback(kin: ArmKinematics) -> None:
+    t = np.arange(3, dtype=np.int64) * NS
+    plain = streams_of(t, np.zeros((3, 3)))
+    episode = Episode(0, "s", Path("s.mcap"), 0, 3 * NS, {})
+    assert placed_episode(episode, 2 * NS, plain) == dataclasses.replace(episode, start_ns=2 * NS)
+    asked_after = dataclasses.replace(plain, feedback=tuple(_feedback(kin)))
+    placed = placed_episode(episode, 2 * NS, asked_after)
+    assert (placed.start_ns, placed.duration_ns) == (2 * NS, 6_400_000_000)
