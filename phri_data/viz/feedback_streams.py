@@ -41,9 +41,9 @@ def decode_feedback_topics(scan: McapScan) -> tuple[Feedback, ...]:
             try:
                 records.append(decode_feedback(topic, payload))
             except Exception as err:  # a malformed payload must not crash the viewer
+                text = str(err) if str(err).startswith(topic) else f"{topic}: {err}"
                 raise ViewerError(
-                    f"{scan.path}: topic {topic}: message at log time {t_ns} ns does not decode "
-                    f"as a {topic.rsplit('/', 1)[-1]} record: {err}"
+                    f"{scan.path}: message at log time {t_ns} ns does not decode: {text}"
                 ) from err
     return tuple(sorted(records, key=feedback_order))
 

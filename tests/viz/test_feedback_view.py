@@ -244,7 +244,8 @@ def test_a_session_without_feedback_views_as_before(views: dict[str, Path]) -> N
 
 def test_a_malformed_feedback_message_names_topic_and_time() -> None:
     scan = McapScan(path=Path("s.mcap"), file_bytes=0, messages={"/human/estop": [(7, b"x")]})
-    with pytest.raises(ViewerError, match=r"s\.mcap: topic /human/estop: .* log time 7 ns"):
+    expected = r"^s\.mcap: message at log time 7 ns does not decode: /human/estop: "
+    with pytest.raises(ViewerError, match=expected):
         decode_feedback_topics(scan)
 
 
