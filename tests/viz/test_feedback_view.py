@@ -233,6 +233,21 @@ def _entities(rrd: Path) -> set[str]:
     return {chunk.entity_path for chunk in recording_chunks(rrd)}
 
 
+def _info(rrd: Path) -> str:
+    for chunk in recording_chunks(rrd):
+        batch = chunk.to_record_batch()
+        if chunk.entity_path == "/session/info" and "TextDocument:text" in batch.schema.names:
+            return str(batch.column("TextDocument:text").to_pylist()[-1][0])
+    raise AssertionError("no /session/info")
+
+
+def test_the_info_panel_counts_the_records_per_kind(views: dict[str, Path]) -> None:
+    assert "## Feedback\n\n- comparison: 2\n- demonstration: 1\n- estop: 1\n" in _info(
+        views["feedback"]
+    )
+    assert "## Feedback" not in _info(views["plain"])
+
+
 def test_a_session_without_feedback_views_as_before(views: dict[str, Path]) -> None:
     with_feedback, plain = _entities(views["feedback"]), _entities(views["plain"])
     assert with_feedback >= FEEDBACK_ENTITIES
