@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -31,25 +32,35 @@ Example:
 
   phri record --task tabletop --learner mcts --learner-param feedback_probability=1 --out runs/tt
 
+  phri record --task cup --learner rrc --protocol corrections+comparisons:3 --out runs/cup-rrc
+
+  phri record --task laptop --learner map --protocol corrections+estop --out runs/laptop-estop
+
   RAY_ADDRESS=10.0.0.5:6379 phri record --task cup --sessions 1000 --executor ray --out /shared/cup
 """
 
 
-def parse_human_params(pairs: list[str]) -> dict[str, float]:
-    """``["max_force_N=30", ...]`` -> ``{"max_force_N": 30.0}``; bad pairs raise ConfigError."""
+def parse_human_params(pairs: list[str], flag: str = "--human-param") -> dict[str, float]:
+    """``["max_force_N=30", ...]`` -> ``{"max_force_N": 30.0}``; bad pairs raise ConfigError
+    naming `flag`."""
     out: dict[str, float] = {}
     for pair in pairs:
         key, sep, value = pair.partition("=")
         if not sep or not key:
-            raise ConfigError(f"--human-param {pair!r}: expected KEY=VALUE")
+            raise ConfigError(f"{flag} {pair!r}: expected KEY=VALUE")
         try:
             number = float(value)
         except ValueError:
-            raise ConfigError(f"--human-param {key}={value!r}: not a number") from None
+            raise ConfigError(f"{flag} {key}={value!r}: not a number") from None
         if not math.isfinite(number):
-            raise ConfigError(f"--human-param {key}={value}: value must be finite")
+            raise ConfigError(f"{flag} {key}={value}: value must be finite")
         out[key] = number
     return out
+
+
+def parse_teacher_params(pairs: list[str]) -> dict[str, float]:
+    """``["beta_comparison=2"]`` -> ``{"beta_comparison": 2.0}``; bad pairs raise ConfigError."""
+    return parse_human_params(pairs, flag="--teacher-param")
 
 
 def parse_learner_params(pairs: list[str], combine: str = "") -> dict[str, str]:
@@ -126,6 +137,18 @@ def record(
         "K episodes with the same participant, the learner keeping what it learnt (one MCAP "
         "per episode, ids <session>-e000 …).",
     ),
+    protocol: str = typer.Option(
+        "corrections",
+        help="Session protocol, parts joined by '+': corrections (the person pushes during the "
+        "task), comparisons:N (N queries after it), estop (pressed when the end effector "
+        "enters the task's keep-out zone; estop:boltzmann: a Boltzmann-chosen stop time). "
+        "E.g. corrections+comparisons:3, comparisons:5, corrections+estop.",
+    ),
+    teacher_param: list[str] = typer.Option(
+        [],
+        help="Override a simulated-teacher parameter of a feedback protocol, KEY=VALUE "
+        "(repeatable), e.g. beta_comparison=2 (0 ≤ β ≤ 1e6 per cost unit).",
+    ),
     same_participant: bool = typer.Option(
         False, help="Do not vary the human's parameters between sessions."
     ),
@@ -155,6 +178,10 @@ def record(
         arm=arm,
         episodes=episodes,
     )
+    config = dataclasses.replace(
+        config, protocol=protocol, teacher_params=parse_teacher_params(teacher_param)
+    )
+    config.session_configs()  # a protocol the task cannot run fails before the progress bar
     make_executor(executor, jobs)  # a bad --executor / --jobs fails before the progress bar
     with progress_bar(f"recording {task}/{learner}", enabled=not quiet) as callback:
         result = record_sessions(

@@ -10,6 +10,13 @@ Campaigns: with ``episodes = K > 1`` session ``i`` becomes a campaign of K episo
 participant (drawn from ``SeedSequence([s, i])`` as a lone session's) and one learner object
 whose learnt state carries over; episode ``e > 0`` draws its noise from
 ``SeedSequence([s, i, e])`` (episode 0 is the lone session's draw).
+
+Protocols (`phri_data.recorders.protocol`): a session whose protocol asks for comparisons,
+demonstrations or e-stops draws them from two more streams, the children of
+``SeedSequence(entropy, spawn_key=(4,))`` (the fifth child of the session's sequence, entropy
+``[s, i]`` or ``[s, i, e]``): the queries' (the learner's proposals or the random pairs) and
+the teacher's answers. The four streams above are untouched, so the same participant meets
+every protocol.
 """
 
 from __future__ import annotations
@@ -20,8 +27,14 @@ import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from phri_data.errors import ConfigError
+from phri_data.errors import ConfigError, HumanModelError
 from phri_data.recorders.limits import BLOCK_S, MAX_DURATION_S, MAX_EPISODES, MAX_SEED, MAX_SESSIONS
+from phri_data.recorders.protocol_spec import (
+    DEFAULT_PROTOCOL,
+    ProtocolSpec,
+    check_protocol_task,
+    parse_protocol,
+)
 from phri_data.robot.world import ARMS, DEFAULT_ARM, STUDY_ARM
 
 
@@ -55,14 +68,23 @@ class SessionConfig:
     format 1.5.0 have none)."""
     episode: int = 0
     """The episode's number in its campaign (0 for a lone session)."""
+    protocol: str = DEFAULT_PROTOCOL
+    """The session protocol's spec (`phri_data.recorders.protocol`); configs written before
+    format 2.1.0 have none and were recorded under ``corrections``."""
+    teacher_params: tuple[tuple[str, float], ...] = ()
+    """`TeacherParams` overrides of a feedback protocol (the resolved parameters are in the
+    session metadata, ``teacher_params``)."""
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able form (the MCAP config attachment)."""
         out = asdict(self)
         out["human_overrides"] = dict(self.human_overrides)
         out["learner_params"] = dict(self.learner_params)
+        out["teacher_params"] = dict(self.teacher_params)
         if not self.campaign_id:  # a lone session's config reads as before format 1.5.0
             del out["campaign_id"], out["episode"]
+        if self.protocol == DEFAULT_PROTOCOL and not self.teacher_params:
+            del out["protocol"], out["teacher_params"]  # reads as before format 2.1.0
         return out
 
 
@@ -85,6 +107,10 @@ class RecordConfig:
     """Simulated arm; "" = the task's study robot's (`simulation_arm`)."""
     episodes: int = 1
     """Episodes per campaign (1: lone sessions); see the module docstring."""
+    protocol: str = DEFAULT_PROTOCOL
+    """Session protocol spec (`phri_data.recorders.protocol`), stored canonical."""
+    teacher_params: dict[str, float] = field(default_factory=dict)
+    """`TeacherParams` overrides (a feedback protocol only)."""
 
     def __post_init__(self) -> None:
         check_count("sessions", self.sessions, 1, MAX_SESSIONS)
@@ -102,6 +128,9 @@ class RecordConfig:
             raise ConfigError(f"--profile {self.profile!r}: choose one of {valid}")
         if self.arm and self.arm not in ARMS:
             raise ConfigError(f"--arm {self.arm!r}: choose one of {', '.join(ARMS)}")
+        spec = parse_protocol(self.protocol)
+        object.__setattr__(self, "protocol", spec.name)
+        check_teacher_params(spec, self.teacher_params)
 
     def session_configs(self) -> list[SessionConfig]:
         """One SessionConfig per session (per episode of each campaign), in recording order."""
@@ -110,6 +139,8 @@ class RecordConfig:
 
         overrides = tuple(sorted(self.human_overrides.items()))
         task = TASKS.get(self.task)
+        check_protocol_task(parse_protocol(self.protocol), self.task, task.kind)
+        teacher = tuple(sorted(self.teacher_params.items()))
         profile = self.profile or simulation_profile(task)
         arm = self.arm or simulation_arm(task)
         return [
@@ -134,10 +165,30 @@ class RecordConfig:
                     else ""
                 ),
                 episode=e,
+                protocol=self.protocol,
+                teacher_params=teacher,
             )
             for i in range(self.sessions)
             for e in range(self.episodes)
         ]
+
+
+def check_teacher_params(spec: ProtocolSpec, overrides: dict[str, float]) -> None:
+    """Raise `ConfigError` for teacher parameters that are unknown or out of range, or given
+    to a protocol without comparisons, demonstrations or e-stops."""
+    if not overrides:
+        return
+    if spec.comparisons == spec.demonstrations == 0 and not spec.estop:
+        raise ConfigError(
+            f"--teacher-param: protocol {spec.name!r} asks for no comparison, demonstration "
+            "or e-stop"
+        )
+    from phri_data.humans.teacher import teacher_params
+
+    try:
+        teacher_params(overrides)
+    except HumanModelError as err:
+        raise ConfigError(f"--teacher-param: {err}") from None
 
 
 def simulation_arm(task: object) -> str:
@@ -151,6 +202,7 @@ def session_config_from_dict(data: dict[str, Any]) -> SessionConfig:
     values = dict(data)
     values["human_overrides"] = tuple(sorted(dict(values.get("human_overrides", {})).items()))
     values["learner_params"] = tuple(sorted(dict(values.get("learner_params", {})).items()))
+    values["teacher_params"] = tuple(sorted(dict(values.get("teacher_params", {})).items()))
     try:
         return SessionConfig(**values)
     except TypeError as err:

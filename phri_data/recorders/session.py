@@ -13,6 +13,11 @@ interaction when any survives (`phri_data.learners.observations.interaction_samp
 learner observes every interaction sample and may deform, update θ̂ and replan; the controller
 switches to a new plan at the next block.
 
+Feedback protocols (`phri_data.recorders.protocol`, `SessionFeedback`): after each interaction
+sample the protocol watches for the e-stop; once pressed, the plan reference is the stop
+configuration held still and the person lets go (zero wrench). Comparison queries follow the
+task's end.
+
 Nothing reads the wall clock: the same SessionConfig gives byte-identical outputs.
 """
 
@@ -33,6 +38,7 @@ from phri_data.learners.options import pending_advice
 from phri_data.planning.interpolation import SampledReference
 from phri_data.planning.trajectory import Trajectory
 from phri_data.recorders.config import SessionConfig
+from phri_data.recorders.protocol import SessionFeedback
 from phri_data.recorders.setup import SessionSetup, build_session
 from phri_data.recorders.sink import NullSink, SessionSink
 from phri_data.recorders.summary import SessionTrace
@@ -95,7 +101,13 @@ def run_session(
 
 
 def _run_of(setup: SessionSetup, loop: _Loop) -> SessionRun:
-    return SessionRun(setup=setup, steps=loop.steps, trace=loop.trace, q_final=loop.q_final)
+    return SessionRun(
+        setup=setup,
+        steps=loop.steps,
+        trace=loop.trace,
+        q_final=loop.q_final,
+        feedback=loop.feedback.records,
+    )
 
 
 class _Loop:
@@ -126,9 +138,14 @@ class _Loop:
         self.q_idx = _columns(1 + world.qpos_adr)
         self.qd_idx = _columns(1 + world.model.nq + world.qvel_adr)
         self._reference: tuple[Trajectory, SampledReference] | None = None
+        self.feedback = SessionFeedback(setup)
 
     def _plan_rows(self, k0: int, k1: int) -> tuple[np.ndarray, np.ndarray]:
-        """q_d, qd_d (k1 − k0, 7) of the plan in force at samples k0 … k1 − 1."""
+        """q_d, qd_d (k1 − k0, 7) of the plan in force at samples k0 … k1 − 1 (after an
+        e-stop: the stop configuration, at rest)."""
+        hold = self.feedback.hold_q
+        if hold is not None:
+            return np.tile(hold, (k1 - k0, 1)), np.zeros((k1 - k0, 7))
         plan = self.s.learner.plan()
         if self._reference is None or self._reference[0] is not plan:
             spline = self.s.interpolator(plan)
@@ -168,7 +185,10 @@ class _Loop:
                 k0, k1 = b * blk, (b + 1) * blk
                 qd_b, qdd_b = self._plan_rows(k0, k1)
                 q_des[k0:k1], qd_des[k0:k1] = qd_b, qdd_b
-                w = s.human.wrench(t_s[k0:k1], *ee.delayed(k0, k1, self.delay_steps))
+                if self.feedback.released:
+                    w = np.zeros((blk, 6))
+                else:
+                    w = s.human.wrench(t_s[k0:k1], *ee.delayed(k0, k1, self.delay_steps))
                 wrench[k0:k1] = w
                 ctrl[:, :7] = qd_b
                 np.multiply(feedforward, qdd_b, out=ctrl[:, 7:14])  # gains.velocity_control
@@ -232,6 +252,10 @@ class _Loop:
         ]
         self.q_final = states[n, self.q_idx].copy()
         self.trace.finish(writer, self.q_final, int(n * STEP_NS))
+        learner = s.learner
+        self.feedback.after_task(
+            writer, int(n * STEP_NS), lambda t: self.trace.record_plan(learner, t, writer)
+        )
 
     def _write_second(self, writer: SessionSink, second: StepBlock, with_hand: bool) -> None:
         """A flushed second's samples, its hand stream (mocap never feeds back: batched), the
@@ -263,6 +287,7 @@ class _Loop:
             writer.write_advice(advice)
         t_ns = round(t_s * NS_PER_S)
         self.trace.record_sample(writer, obs, t_ns, theta_before)
+        self.feedback.after_sample(writer, obs)
         if learner.plan_version_ != version:
             self.trace.record_plan(learner, t_ns, writer)
 

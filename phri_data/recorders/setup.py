@@ -26,6 +26,7 @@ from phri_data.humans import HUMANS, HandMotion, HandPredictor, HumanModel, in_c
 from phri_data.humans.adviser import HandsOff
 from phri_data.humans.params import sample_participant
 from phri_data.humans.path import PreferredPath
+from phri_data.humans.teacher import FeedbackTeacher, teacher_params
 from phri_data.learners import Learner, LearnerContext
 from phri_data.learners.context import build_learner_context
 from phri_data.learners.factory import make_learner
@@ -33,16 +34,20 @@ from phri_data.planning.interpolation import WaypointInterpolator
 from phri_data.planning.trajectory import Trajectory
 from phri_data.recorders.config import SessionConfig, check_duration
 from phri_data.recorders.mcap_writer import SessionMcapWriter
+from phri_data.recorders.protocol_spec import ProtocolSpec, check_protocol_task, parse_protocol
 from phri_data.robot.description import JOINT_NAMES, urdf_text
 from phri_data.robot.kinematics import ArmKinematics
 from phri_data.robot.world import PHYSICS_DT_S, ArmWorld, arm_gains
 from phri_data.schema.records import FORMAT_VERSION, HandBlock, StepBlock
 from phri_data.tasks import TASKS, Task
 from phri_data.tasks.features import PoseCost
+from phri_data.tasks.zones import keepout_zone
 
 Array = NDArray[np.float64]
 PREFERRED_PATH_RATE_HZ = 20.0
 """Sampling of the human's preferred EE path (linear between samples: chords of ~5 mm)."""
+FEEDBACK_STREAM = 4
+"""Spawn key of the protocol's random streams (`phri_data.recorders.config`)."""
 
 
 @dataclass
@@ -61,6 +66,11 @@ class SessionSetup:
     sensor_rng: np.random.Generator
     hand: HandMotion
     predictor: HandPredictor
+    protocol: ProtocolSpec
+    teacher: FeedbackTeacher
+    """The person answering the protocol's comparisons and pressing its e-stop."""
+    query_rng: np.random.Generator
+    """Draws of the protocol's queries (a learner's proposals, random pairs)."""
 
     @property
     def start_q(self) -> Array:
@@ -117,6 +127,12 @@ class SessionSetup:
             "mujoco_version": mujoco.__version__,
             "source": "simulation",
         }
+        if not self.protocol.is_default:  # default sessions keep their metadata bytes
+            facts["protocol"] = self.protocol.name
+            facts["teacher_params"] = self.teacher.params.to_dict()
+            zone = keepout_zone(cfg.task) if self.protocol.estop == "keep-out" else None
+            if zone is not None:
+                facts["keepout_zone"] = zone.to_dict()
         return {
             k: v if isinstance(v, str) else json.dumps(v, sort_keys=True)
             for k, v in sorted(facts.items())
@@ -152,6 +168,8 @@ def build_session(config: SessionConfig, learner: Learner | None = None) -> Sess
     learnt state carries over; None builds a fresh one from the registry."""
     task = TASKS.get(config.task)
     check_session_duration(config, task)
+    protocol = parse_protocol(config.protocol)
+    check_protocol_task(protocol, task.name, task.kind)
     if learner is None:
         learner = make_learner(config.learner, dict(config.learner_params))
     if not learner.applies_to(task.kind):
@@ -171,7 +189,7 @@ def build_session(config: SessionConfig, learner: Learner | None = None) -> Sess
     if config.vary_participants:
         params = sample_participant(human.params, participant_rng)
         human = HUMANS.get(config.human)(**params.to_dict())
-    if task.kind == "sequential":  # the person advises the option learner, hands off
+    if task.kind == "sequential" or not protocol.corrections:  # hands off the arm
         human = HandsOff(human)
     kinematics = ArmKinematics()
     context = build_learner_context(task, kinematics, config.profile)
@@ -183,6 +201,13 @@ def build_session(config: SessionConfig, learner: Learner | None = None) -> Sess
     hand = HandMotion()
     hand.reset(hand_rng)
     duration = config.duration_s if config.duration_s is not None else task.duration_s
+    entropy = [config.seed, config.index] + ([config.episode] if config.episode else [])
+    query_seq, teacher_seq = np.random.SeedSequence(entropy, spawn_key=(FEEDBACK_STREAM,)).spawn(2)
+    teacher = FeedbackTeacher(
+        np.asarray(task.theta_star, dtype=np.float64),
+        teacher_params(dict(config.teacher_params)),
+        np.random.default_rng(teacher_seq),
+    )
     return SessionSetup(
         config=config,
         task=task,
@@ -196,6 +221,9 @@ def build_session(config: SessionConfig, learner: Learner | None = None) -> Sess
         sensor_rng=sensor_rng,
         hand=hand,
         predictor=HandPredictor(dt_s=1.0 / config.hand_rate_hz),
+        protocol=protocol,
+        teacher=teacher,
+        query_rng=np.random.default_rng(query_seq),
     )
 
 
