@@ -12,6 +12,7 @@ import pytest
 from phri_data.schema.records import FORMAT_VERSION
 from phri_data.schema.sessions import SESSIONS_SCHEMA
 from phri_data.schema.topics import TOPICS
+from phri_data.store.feedback_tables import COMPARISONS_SCHEMA, DEMONSTRATIONS_SCHEMA, ESTOPS_SCHEMA
 from phri_data.store.tables import CORRECTIONS_SCHEMA, PLANS_SCHEMA, STEPS_SCHEMA
 
 FORMAT_MD = Path(__file__).resolve().parents[1] / "docs" / "format.md"
@@ -63,6 +64,9 @@ def test_every_topic_is_documented_with_its_type_and_no_other() -> None:
         ("### corrections", CORRECTIONS_SCHEMA),
         ("### plans", PLANS_SCHEMA),
         ("### sessions", SESSIONS_SCHEMA),
+        ("### comparisons", COMPARISONS_SCHEMA),
+        ("### demonstrations", DEMONSTRATIONS_SCHEMA),
+        ("### estops", ESTOPS_SCHEMA),
     ],
 )
 def test_every_column_is_documented_once_and_no_other(heading: str, schema: pa.Schema) -> None:

@@ -8,8 +8,8 @@ naming the file, field and bad value:
 * ``dataset.json`` exists (else "not a phri-data dataset") and passes `read_manifest` (a newer
   major ``format_version`` is refused, naming both versions; the file table matches its
   checksum; paths stay inside; unique ids);
-* every dataset-wide file (the sessions, corrections and plans tables) exists with the listed
-  size;
+* every listed dataset-wide file (the sessions, corrections and plans tables, and the feedback
+  tables of format 2.1.0 where the dataset has feedback) exists with the listed size;
 * ``tables/sessions.parquet`` is listed, readable, has the columns
   `REQUIRED_SESSION_COLUMNS`, unique
   session ids, no row of a session the manifest does not list, and only finite numbers
@@ -48,14 +48,17 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from phri_data.datasets.integrity.checks import (
+    FEEDBACK_ROW_TABLES,
     REQUIRED_SESSION_COLUMNS,
     ROW_TABLES,
     check_sessions_table,
 )
 from phri_data.errors import ConfigError, DatasetError, PhriDataError
 from phri_data.recorders.config import SessionConfig, session_config_from_dict
+from phri_data.schema.feedback import Feedback, feedback_kind, feedback_time_ns
 from phri_data.schema.records import StepBlock
 from phri_data.store.dataset_tables import SESSIONS_TABLE
+from phri_data.store.feedback_tables import FEEDBACK_TABLES, empty_table, read_feedback_table
 from phri_data.store.manifest import Manifest, read_manifest
 from phri_data.store.paths import MANIFEST_NAME, dataset_path
 from phri_data.store.tables import (
@@ -66,8 +69,9 @@ from phri_data.store.tables import (
     steps_table_path,
 )
 
-DATASET_TABLES: Final = tuple(ROW_TABLES.values())
-"""The dataset-wide files `open_dataset` stats (a few, whatever the number of sessions)."""
+DATASET_TABLES: Final = (*ROW_TABLES.values(), *FEEDBACK_ROW_TABLES.values())
+"""The dataset-wide files `open_dataset` stats when listed (a few, whatever the number of
+sessions; the feedback tables exist only in a dataset with feedback)."""
 FINITE_COLUMNS: Final = tuple(f.name for f in STEPS_SCHEMA if f.name not in ("session_id",))
 """Steps columns that must hold only finite numbers (forces, torques, states, times)."""
 
@@ -191,6 +195,33 @@ class Dataset:
         if sid and sid != session_id:
             raise DatasetError(f"{entry.steps_path}: holds session {sid!r}, not {session_id!r}")
         return block
+
+    def feedback_table(self, name: str) -> pa.Table:
+        """The feedback table ``name`` (``comparisons``, ``demonstrations`` or ``estops``;
+        `phri_data.store.feedback_tables` gives its columns): read when ``dataset.json`` lists
+        it, else empty with its schema (no feedback of that kind, or format < 2.1.0)."""
+        kinds = {t.name: kind for kind, t in FEEDBACK_TABLES.items()}
+        if name not in kinds:
+            raise DatasetError(
+                f"{self.path}: no feedback table {name!r}; tables: {', '.join(kinds)}"
+            )
+        table = FEEDBACK_TABLES[kinds[name]]
+        if table.rel not in self.manifest.files:
+            return empty_table(kinds[name])
+        return read_parquet(self.file(table.rel), table.schema)
+
+    def feedback(self, session_id: str) -> list[Feedback]:
+        """The comparisons, demonstrations and e-stops of one session, each kind in the order
+        the session gave them, ordered by `feedback_time_ns` (ties: comparison, demonstration,
+        e-stop)."""
+        self.session(session_id)
+        found: list[Feedback] = []
+        for kind, table in FEEDBACK_TABLES.items():
+            if table.rel in self.manifest.files:
+                rows = read_feedback_table(self.file(table.rel), kind, missing_ok=False)
+                found += [rec for sid, rec in rows if sid == session_id]
+        order = list(FEEDBACK_TABLES)
+        return sorted(found, key=lambda r: (feedback_time_ns(r), order.index(feedback_kind(r))))
 
     def with_configs(self, configs: Mapping[str, str]) -> Dataset:
         """The same dataset with the ``config_json`` of some sessions replaced (session id ->

@@ -2,8 +2,10 @@
 
 Each table is a view named after it: ``sessions`` (tables/sessions.parquet, one row per session
 with the metrics of docs/metrics.md), ``corrections``, ``plans``, ``steps`` (every
-``tables/steps/*.parquet``, one row per 1 kHz sample) and, from format 2.0.0, ``files`` (the
-file table: path, session_id, bytes, sha256 hex). Only the views a query names are created.
+``tables/steps/*.parquet``, one row per 1 kHz sample), from format 2.0.0 ``files`` (the
+file table: path, session_id, bytes, sha256 hex) and from 2.1.0 ``comparisons``,
+``demonstrations`` and ``estops`` (one row per feedback record; no rows in a dataset without
+feedback of that kind). Only the views a query names are created.
 "Mean effort per learner and task" is a query on ``sessions`` alone (it holds each session's
 effort), so it never reads joint data:
 
@@ -28,7 +30,7 @@ from typing import Any
 import duckdb
 import pyarrow as pa
 
-from phri_data.datasets.integrity.checks import ROW_TABLES, STEPS_DIR
+from phri_data.datasets.integrity.checks import FEEDBACK_ROW_TABLES, ROW_TABLES, STEPS_DIR
 from phri_data.datasets.reader import open_intact
 from phri_data.errors import DatasetError
 from phri_data.store.file_table import FileEntry, count_under
@@ -67,6 +69,11 @@ def connect(
                 "(SELECT path, session_id, bytes, lower(hex(sha256)) AS sha256 FROM "
                 f"read_parquet({_literal(str(base / FILE_TABLE))}) WHERE path IS NOT NULL)"
             )
+        for view, rel in FEEDBACK_ROW_TABLES.items():
+            if rel in ds.manifest.files:
+                sources[view] = f"read_parquet({_literal(str(base / rel))})"
+            elif wanted is None or view in wanted:  # no feedback of this kind: no rows
+                con.register(view, ds.feedback_table(view))
         for view, source in sources.items():
             if wanted is None or view in wanted:
                 if view == "steps":
@@ -108,7 +115,7 @@ def _table_names(con: duckdb.DuckDBPyConnection, sql: str) -> set[str]:
     try:
         return {name.lower() for name in con.get_table_names(sql)}
     except duckdb.Error:
-        return {*ROW_TABLES, "steps", "files"}
+        return {*ROW_TABLES, *FEEDBACK_ROW_TABLES, "steps", "files"}
 
 
 def check_select(con: duckdb.DuckDBPyConnection, sql: str) -> None:

@@ -15,6 +15,7 @@ from phri_data.recorders.config import SessionConfig
 from phri_data.schema.records import StepBlock
 from phri_data.store.atomic import atomic_path
 from phri_data.store.dataset_tables import correction_rows, plan_rows
+from phri_data.store.feedback_tables import feedback_rows
 from phri_data.store.tables import parquet_bytes, steps_table
 
 if TYPE_CHECKING:
@@ -28,7 +29,8 @@ if TYPE_CHECKING:
 class SessionOutcome:
     """What the parent needs from a finished session (small, picklable).
 
-    files maps dataset-relative POSIX paths to sha256; error is a one-line message for a
+    feedback: the session's feedback-table rows per kind (`feedback_rows`); files maps
+    dataset-relative POSIX paths to sha256; error is a one-line message for a
     `PhriDataError` raised inside the worker (re-raised by the parent).
     """
 
@@ -36,6 +38,7 @@ class SessionOutcome:
     summary: dict[str, Any] = field(default_factory=dict)
     corrections: list[dict[str, Any]] = field(default_factory=list)
     plans: list[dict[str, Any]] = field(default_factory=list)
+    feedback: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
     files: dict[str, str] = field(default_factory=dict)
     error: str = ""
 
@@ -90,6 +93,7 @@ def record_session(
             fill_correction_forces(trace, run.steps)
             summary = session_summary(run.setup, trace, run.steps, run.q_final)
             files = {mcap_rel: run.mcap_sha256, steps_rel: steps_sha.result()}
+            feedback = feedback_rows(sid, run.feedback)
     except PhriDataError as err:
         return SessionOutcome(session_id=sid, error=f"session {sid}: {err}"), None
     outcome = SessionOutcome(
@@ -97,6 +101,7 @@ def record_session(
         summary=summary,
         corrections=correction_rows(sid, trace.corrections),
         plans=plan_rows(sid, trace.plans),
+        feedback=feedback,
         files=files,
     )
     return outcome, run.setup.learner

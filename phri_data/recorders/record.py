@@ -3,7 +3,8 @@
 Layout and crash safety (docs/format.md): each session's MCAP is written to
 ``sessions/<id>.mcap`` and flushed every simulated second; its ``tables/steps/<id>.parquet`` is
 written atomically when it completes. The parent process then, in session order, atomically
-rewrites ``tables/{sessions,corrections,plans}.parquet`` and the manifest, which lists only
+rewrites ``tables/{sessions,corrections,plans}.parquet`` (and the feedback tables of the kinds
+recorded so far) and the manifest, which lists only
 completed files (with their sha256). A killed recorder therefore leaves a manifest that names no
 partial file, and every flushed second of the interrupted MCAP readable.
 
@@ -35,6 +36,7 @@ from phri_data.provenance import current_provenance
 from phri_data.recorders.config import RecordConfig, SessionConfig, campaigns
 from phri_data.recorders.outcome import SessionOutcome, record_campaign
 from phri_data.store.dataset_tables import write_dataset_tables
+from phri_data.store.feedback_tables import FeedbackRows, extend_rows
 from phri_data.store.manifest import sha256_file, write_manifest
 
 ProgressCallback = Callable[[int, int], None]
@@ -160,6 +162,7 @@ class _Committer:
         self.rows: list[dict[str, Any]] = []
         self.corrections: list[dict[str, Any]] = []
         self.plans: list[dict[str, Any]] = []
+        self.feedback: FeedbackRows = {}
         self.files: dict[str, str] = {}
         self.committed = 0
         """Sessions the manifest on disk lists."""
@@ -172,11 +175,12 @@ class _Committer:
         self.rows.append(outcome.summary)
         self.corrections.extend(outcome.corrections)
         self.plans.extend(outcome.plans)
+        extend_rows(self.feedback, outcome.feedback)
         self.files.update(outcome.files)
 
     def commit(self) -> None:
         table_files = write_dataset_tables(
-            self.out_dir, self.rows, self.corrections, self.plans, self.faults
+            self.out_dir, self.rows, self.corrections, self.plans, self.faults, self.feedback
         )
         for rel in table_files:
             self.files[rel] = sha256_file(self.out_dir / rel)

@@ -22,7 +22,7 @@ from phri_data.errors import SchemaError
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 
-FORMAT_VERSION: Final = "2.0.0"
+FORMAT_VERSION: Final = "2.1.0"
 """Semver of the on-disk dataset format (docs/format.md). 1.1.0: ``dataset.json`` may hold
 ``provenance`` (package versions, `phri_data.provenance`); 1.2.0: a session config may hold
 ``profile`` (the learner profile; absent: ``dense``); 1.3.0: ``sessions.parquet`` has the
@@ -31,7 +31,10 @@ torque is cleaned as the study robot cleaned it (`phri_data.learners.observation
 session config may hold ``arm`` (the simulated arm, `phri_data.robot.world.ARMS`; absent:
 ``impedance``); 1.5.0: campaigns (``campaign_id``, ``episode``) and ``/human/advice``; 2.0.0:
 ``dataset.json`` is a small head naming the file table ``tables/files.parquet`` (the session and
-file lists moved there; 1.x datasets are still read and `phri dataset repair` migrates them)."""
+file lists moved there; 1.x datasets are still read and `phri dataset repair` migrates them);
+2.1.0: feedback records (`phri_data.schema.feedback`): the topics ``/human/comparison``,
+``/human/demonstration``, ``/human/estop`` and the tables ``comparisons``, ``demonstrations``,
+``estops``, each present only in a session or dataset with feedback of its kind."""
 
 EVENT_KINDS: Final = ("correction_start", "correction_end", "replan", "goal_reached", "session_end")
 

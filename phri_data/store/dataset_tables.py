@@ -1,14 +1,16 @@
-"""The dataset-wide tables (sessions, corrections, plans), rewritten atomically per commit."""
+"""The dataset-wide tables (sessions, corrections, plans, and the feedback tables of
+`phri_data.store.feedback_tables`), rewritten atomically per commit."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from phri_data.faults import NO_FAULTS, Faults
 from phri_data.schema.records import CorrectionRecord, PlanRecord
 from phri_data.schema.sessions import SESSIONS_SCHEMA
+from phri_data.store.feedback_tables import write_feedback_tables
 from phri_data.store.tables import (
     CORRECTIONS_SCHEMA,
     PLANS_SCHEMA,
@@ -39,9 +41,12 @@ def write_dataset_tables(
     corrections: Sequence[dict[str, Any]],
     plans: Sequence[dict[str, Any]],
     faults: Faults = NO_FAULTS,
+    feedback: Mapping[str, Sequence[dict[str, Any]]] | None = None,
 ) -> list[str]:
-    """Write the three tables; returns their dataset-relative paths."""
+    """Write the three tables, then the feedback table of every kind ``feedback`` has rows of
+    (`write_feedback_tables`); returns their dataset-relative paths."""
     write_rows_table(dataset_dir / SESSIONS_TABLE, sessions, SESSIONS_SCHEMA, faults)
     write_rows_table(dataset_dir / CORRECTIONS_TABLE, corrections, CORRECTIONS_SCHEMA, faults)
     write_rows_table(dataset_dir / PLANS_TABLE, plans, PLANS_SCHEMA, faults)
-    return [SESSIONS_TABLE, CORRECTIONS_TABLE, PLANS_TABLE]
+    written = write_feedback_tables(dataset_dir, feedback or {}, faults)
+    return [SESSIONS_TABLE, CORRECTIONS_TABLE, PLANS_TABLE, *written]

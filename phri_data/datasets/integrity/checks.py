@@ -9,6 +9,7 @@ split) also check every sha256 while copying.
 from __future__ import annotations
 
 from pathlib import Path
+from types import MappingProxyType
 from typing import Final
 
 import numpy as np
@@ -17,6 +18,7 @@ import pyarrow.compute as pc
 
 from phri_data.errors import DatasetError
 from phri_data.store.dataset_tables import CORRECTIONS_TABLE, PLANS_TABLE, SESSIONS_TABLE
+from phri_data.store.feedback_tables import FEEDBACK_TABLES
 from phri_data.store.manifest import Manifest
 from phri_data.store.paths import MANIFEST_NAME
 from phri_data.store.paths import session_of as session_of
@@ -30,6 +32,12 @@ ROW_TABLES: Final = {
     "plans": PLANS_TABLE,
 }
 """The dataset-wide tables by view name."""
+FEEDBACK_ROW_TABLES: Final = MappingProxyType(
+    {table.name: table.rel for table in FEEDBACK_TABLES.values()}
+)
+"""The feedback tables by view name (format 2.1.0: ``comparisons``, ``demonstrations``,
+``estops``); each exists only in a dataset with feedback of its kind, a missing one reads as
+empty."""
 STEPS_DIR: Final = "tables/steps"
 REQUIRED_SESSION_COLUMNS: Final = ("session_id", "task")
 

@@ -5,9 +5,10 @@ simulation: the session's `SessionConfig` (the ``config.json`` attachment) rebui
 participant and planner (`build_session`, deterministic); the 1 kHz samples give the 10 Hz
 interaction samples (`interaction_samples`, the definition the session loop used); replaying
 them through a `SessionTrace` with the logged θ̂ history gives the corrections exactly as
-recorded; `session_summary` gives the sessions row. So the steps table, ``corrections.parquet``
-and ``plans.parquet`` rows come out identical to the recorder's, and so does every sessions
-column except four:
+recorded; `session_summary` gives the sessions row; the feedback topics give the feedback-table
+rows (`decode_feedback`). So the steps table, ``corrections.parquet``, ``plans.parquet`` and
+feedback rows come out identical to the recorder's, and so does every sessions column except
+four:
 
 ``task_cost``, ``efficiency_cost``, ``regret`` and ``episode_return`` score the executed
 waypoints, whose last one is the arm's state *after* the final 1 ms physics step; that state is
@@ -20,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Final
 
 import numpy as np
@@ -40,6 +41,9 @@ class SessionRows:
     session: dict[str, Any]
     corrections: list[dict[str, Any]]
     plans: list[dict[str, Any]]
+    feedback: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
+    """Feedback-table rows per kind (`phri_data.store.feedback_tables`), from the feedback
+    topics (the MCAP is their source of truth)."""
 
 
 def steps_table_of(decoded: DecodedSession) -> pa.Table:
@@ -65,6 +69,7 @@ def session_rows(decoded: DecodedSession, old_row: Mapping[str, Any] | None = No
     )
     from phri_data.robot.world import PHYSICS_DT_S
     from phri_data.store.dataset_tables import correction_rows, plan_rows
+    from phri_data.store.feedback_tables import feedback_rows
 
     where = str(decoded.path)
     if not decoded.complete:
@@ -121,4 +126,5 @@ def session_rows(decoded: DecodedSession, old_row: Mapping[str, Any] | None = No
         session=row,
         corrections=correction_rows(sid, trace.corrections),
         plans=plan_rows(sid, trace.plans),
+        feedback=feedback_rows(sid, decoded.feedback),
     )

@@ -1,4 +1,4 @@
-"""Step 5 of `phri dataset repair`: the sessions, corrections and plans tables.
+"""Step 5 of `phri dataset repair`: the sessions, corrections, plans and feedback tables.
 
 A table that is missing, unreadable, lacks columns or changed since ``dataset.json`` was written
 is *untrusted*: every session's rows are regenerated from its MCAP (`regenerate.session_rows`).
@@ -14,7 +14,9 @@ new rows but has no intact MCAP keeps its old rows and is reported as unfixed; a
 session found on disk whose rows cannot be regenerated (an imported one: its config rebuilds
 no simulation) is left unlisted. The three tables are regenerated together (one decode per
 session), in the order of the session list; a table whose new content equals the file on disk
-is not rewritten.
+is not rewritten. The feedback tables (2.1.0) follow the same rules, except that a dataset may
+rightly lack one (no file, no ``dataset.json`` entry: no feedback of that kind); it is written
+only once a regenerated session has rows for it.
 """
 
 from __future__ import annotations
@@ -22,13 +24,19 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
+from types import MappingProxyType
 from typing import Any, Final
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from phri_data.datasets.integrity.checks import ROW_TABLES, mcap_rel, nonfinite_rows
+from phri_data.datasets.integrity.checks import (
+    FEEDBACK_ROW_TABLES,
+    ROW_TABLES,
+    mcap_rel,
+    nonfinite_rows,
+)
 from phri_data.datasets.integrity.regenerate import (
     FINAL_STATE_COLUMNS,
     SessionRows,
@@ -39,6 +47,7 @@ from phri_data.datasets.integrity.verify import Problem
 from phri_data.errors import DatasetError, PhriDataError
 from phri_data.schema.sessions import SESSIONS_SCHEMA
 from phri_data.store.atomic import temporary_path
+from phri_data.store.feedback_tables import FEEDBACK_TABLES
 from phri_data.store.manifest import sha256_file
 from phri_data.store.tables import (
     CORRECTIONS_SCHEMA,
@@ -47,11 +56,17 @@ from phri_data.store.tables import (
     write_rows_table,
 )
 
-SCHEMAS: Final = {
-    "sessions": SESSIONS_SCHEMA,
-    "corrections": CORRECTIONS_SCHEMA,
-    "plans": PLANS_SCHEMA,
-}
+SCHEMAS: Final = MappingProxyType(
+    {
+        "sessions": SESSIONS_SCHEMA,
+        "corrections": CORRECTIONS_SCHEMA,
+        "plans": PLANS_SCHEMA,
+        **{table.name: table.schema for table in FEEDBACK_TABLES.values()},
+    }
+)
+_FEEDBACK_KIND: Final = MappingProxyType({t.name: kind for kind, t in FEEDBACK_TABLES.items()})
+"""Feedback table view name -> `feedback_kind`."""
+_TABLES: Final = MappingProxyType({**ROW_TABLES, **FEEDBACK_ROW_TABLES})
 _INVALID: Final = "__invalid__"
 """Key marking an old row with NaN / inf values."""
 Rows = dict[str, list[dict[str, Any]]]
@@ -62,8 +77,10 @@ def repair_tables(s: RepairState) -> None:
     """Check and, where needed, regenerate the three tables (module docstring)."""
     old: dict[str, Rows | None] = {}
     why: dict[str, str] = {}
-    for name, rel in ROW_TABLES.items():
+    for name, rel in _TABLES.items():
         old[name], reason = _read(s, name, rel)
+        if reason == "missing" and _absent_feedback(s, name):
+            reason = ""
         if reason:
             why[name] = reason
     regen = set(s.added) | s.changed_mcaps
@@ -71,7 +88,7 @@ def repair_tables(s: RepairState) -> None:
         regen |= set(s.sessions)
     regen |= _invalid_sessions(s.sessions, old)
     if not regen and not why:  # a missing table is written even with no session to fill it
-        s.validated |= set(ROW_TABLES.values())
+        s.validated |= {rel for name, rel in _TABLES.items() if not _absent_feedback(s, name)}
         return
     new: dict[str, Rows] = {name: dict(rows or {}) for name, rows in old.items()}
     for sid in list(s.sessions):
@@ -96,9 +113,20 @@ def repair_tables(s: RepairState) -> None:
         new["sessions"][sid] = [rows.session]
         new["corrections"][sid] = rows.corrections
         new["plans"][sid] = rows.plans
-    for name, rel in ROW_TABLES.items():
+        for name, kind in _FEEDBACK_KIND.items():
+            new[name][sid] = rows.feedback.get(kind, [])
+    for name, rel in _TABLES.items():
         ordered = [row for sid in s.sessions for row in new[name].get(sid, [])]
+        if not ordered and _absent_feedback(s, name):
+            continue  # no feedback of this kind: no table, as the recorder writes it
         _write(s, name, rel, ordered, why.get(name, "rows of some sessions were invalid"))
+
+
+def _absent_feedback(s: RepairState, name: str) -> bool:
+    """Whether ``name`` is a feedback table the dataset rightly lacks: no file and no entry in
+    ``dataset.json``."""
+    rel = FEEDBACK_ROW_TABLES.get(name)
+    return rel is not None and not (s.root / rel).is_file() and rel not in s.manifest.files
 
 
 def _recorded_final_state(rows: SessionRows, old: dict[str, Any] | None) -> SessionRows:
@@ -171,6 +199,8 @@ def _invalid_sessions(sessions: Sequence[str], old: Mapping[str, Rows | None]) -
         if any(_INVALID in r or r["t_start_ns"] > r["t_end_ns"] for r in corrections):
             out.add(sid)
         if any(_INVALID in r for r in plans) or not _ordered(plans):
+            out.add(sid)
+        if any(_INVALID in r for name in _FEEDBACK_KIND for r in (old[name] or {}).get(sid, [])):
             out.add(sid)
     return out
 

@@ -12,7 +12,8 @@
    apart from damage, is a problem here like damage.
 3. The tables against the manifest and each other: one sessions row per listed session, each
    session's MCAP and steps table listed, ``n_steps`` = steps rows = /joint_states messages,
-   corrections per session = ``n_corrections``.
+   corrections per session = ``n_corrections``; feedback rows per session (2.1.0) = messages
+   of the kind's topic in the session's MCAP, and a table listed wherever there are any.
 4. Files on disk that the manifest does not list: a damaged session MCAP (e.g. the one a crash
    interrupted) is a problem; anything else, and a session MCAP that `repair` recovered, is a
    note. ``.repair-backup/`` is ignored.
@@ -44,6 +45,10 @@ from phri_data.datasets.integrity.checks import (
     steps_rel,
 )
 from phri_data.datasets.integrity.manifest_check import lenient_manifest
+from phri_data.datasets.integrity.verify_feedback import (
+    feedback_cross_checks,
+    feedback_message_counts,
+)
 from phri_data.datasets.integrity.verify_tables import (
     check_corrections,
     check_plans,
@@ -247,6 +252,7 @@ def _check_session_mcap(buf: Buffer, rel: str, sid: str | None, res: _Result) ->
     check = check_session_mcap(buf, rel)
     res.problems += check.findings  # damage, and policy: a phri-data session file meets both
     res.facts["joint_states"] = check.message_counts.get("/joint_states")
+    res.facts["feedback"] = feedback_message_counts(check.message_counts)
     res.facts["recovered"] = lost_data(check.metadata)  # rebuilt, and some data was lost
     if not check.has_summary:
         return
@@ -308,4 +314,5 @@ def _cross_checks(manifest: Manifest, facts: dict[str, dict[str, Any]]) -> list[
         ]
     if tables["plans"] is not None:
         out += [Problem(ROW_TABLES["plans"], p) for p in check_plans(tables["plans"], sessions)]
-    return out
+    found = feedback_cross_checks(manifest.sessions, manifest.files, facts)
+    return out + [Problem(rel, message) for rel, message in found]

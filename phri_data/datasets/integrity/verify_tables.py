@@ -115,6 +115,25 @@ def check_plans(table: pa.Table, listed: Sequence[str]) -> list[str]:
     return out + nonfinite_problems(table)
 
 
+def check_feedback_rows(table: pa.Table, schema: pa.Schema, listed: Sequence[str]) -> list[str]:
+    """Problems of a feedback table (comparisons, demonstrations, estops; format 2.1.0): its
+    columns, rows only of listed sessions, ``index`` 0, 1, ... per session, finite numbers."""
+    out = _schema_problems(table, schema)
+    if out:
+        return out
+    per = Counter(table.column("session_id").to_pylist())
+    out += _unknown_sessions(per, listed)
+    seen: Counter[str] = Counter()
+    misnumbered: set[str] = set()
+    for r in table.select(["session_id", "index"]).to_pylist():
+        if r["index"] != seen[r["session_id"]]:
+            misnumbered.add(r["session_id"])
+        seen[r["session_id"]] += 1
+    if misnumbered:
+        out.append(f"index is not 0, 1, ... in sessions {sorted(misnumbered)[:5]}")
+    return out + nonfinite_problems(table)
+
+
 def _schema_problems(table: pa.Table, schema: pa.Schema) -> list[str]:
     missing = [f.name for f in schema if f.name not in table.column_names]
     if missing:

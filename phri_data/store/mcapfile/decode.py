@@ -2,13 +2,15 @@
 
 `decode_session` reads a complete session file (docs/format.md) with `scan.scan_mcap` (the one
 record walk, on its fast path) and returns its `StepBlock` (1 kHz streams), `PlanRecord`s,
-`ThetaRecord`s, `EventRecord`s, the ``session`` Metadata and the ``config.json`` attachment, from
-which `phri dataset repair` regenerates the Parquet tables. The four 1 kHz streams are decoded
-with the writer's own fixed layouts (`phri_data.schema.cdr`): every payload must match the
-layout's template byte for byte outside the number slots, so the decoded float64 values are
-exactly the ones written. Low-rate messages (Path, JointTrajectory, Float64MultiArray, String) go
-through `phri_data.schema.cdr_read` (the viewer's decoder of the same layouts). Any mismatch raises
-`DatasetError` naming the file, topic and message.
+`ThetaRecord`s, `EventRecord`s, feedback records (2.1.0), the ``session`` Metadata and the
+``config.json`` attachment, from which `phri dataset repair` regenerates the Parquet tables.
+The four 1 kHz streams are decoded with the writer's own fixed layouts
+(`phri_data.schema.cdr`): every payload must match the layout's template byte for byte outside
+the number slots, so the decoded float64 values are exactly the ones written. Low-rate messages
+(Path, JointTrajectory, Float64MultiArray, String) go through `phri_data.schema.cdr_read` (the
+viewer's decoder of the same layouts), the feedback topics through
+`phri_data.schema.feedback_codec`. Any mismatch raises `DatasetError` naming the file, topic and
+message.
 
 Time: ``t_ns`` is int64 ns of session time (Time stamps: sec * 1e9 + nanosec). A plan's θ is the
 last /learner/theta message at or before the plan's time (the recorder publishes θ right after
@@ -35,6 +37,8 @@ from phri_data.schema.cdr_read import (
     string_data,
     trajectory_points,
 )
+from phri_data.schema.feedback import Feedback, feedback_time_ns
+from phri_data.schema.feedback_codec import FEEDBACK_TOPICS, decode_feedback
 from phri_data.schema.records import (
     EVENT_KINDS,
     EventRecord,
@@ -55,6 +59,7 @@ _TOPICS: Final = (
     "/learner/theta",
     "/events",
     *(topic for pair in PLAN_TOPICS.values() for topic in pair),
+    *FEEDBACK_TOPICS.values(),
 )
 """The topics a session is decoded from (the others are not kept by the scan)."""
 
@@ -70,6 +75,9 @@ class DecodedSession:
     plans: tuple[PlanRecord, ...]
     thetas: tuple[ThetaRecord, ...]
     events: tuple[EventRecord, ...]
+    feedback: tuple[Feedback, ...] = ()
+    """Comparisons, demonstrations and e-stops (format 2.1.0), in log-time order (at one time:
+    the `FEEDBACK_TOPICS` order)."""
 
     @property
     def session_id(self) -> str:
@@ -104,6 +112,7 @@ def decode_session(path: str | os.PathLike[str]) -> DecodedSession:
         plans=_plans(by_topic, thetas, str(p)),
         thetas=thetas,
         events=tuple(_event(m, f"{p}: /events") for m in by_topic.get("/events", [])),
+        feedback=_feedback(by_topic, str(p)),
     )
 
 
@@ -200,6 +209,24 @@ def _plans(
     # the recorder writes, at one time, the deformation before the plan made from it
     found.sort(key=lambda item: (item[1].t_ns, item[0]))
     return tuple(rec for _, rec in found)
+
+
+def _feedback(by_topic: dict[str, list[Message]], where: str) -> tuple[Feedback, ...]:
+    found: list[tuple[int, int, Feedback]] = []
+    for order, topic in enumerate(FEEDBACK_TOPICS.values()):
+        for t_msg, payload in by_topic.get(topic, []):
+            try:
+                rec = decode_feedback(topic, payload)
+            except DatasetError as err:
+                raise DatasetError(f"{where}: {err}") from err
+            if feedback_time_ns(rec) != t_msg:
+                raise DatasetError(
+                    f"{where}: {topic} message at t_ns={t_msg} holds a record of "
+                    f"t_ns={feedback_time_ns(rec)}"
+                )
+            found.append((t_msg, order, rec))
+    found.sort(key=lambda item: item[:2])  # stable: a topic's messages keep their order
+    return tuple(rec for _, _, rec in found)
 
 
 def _theta(msg: Message, where: str) -> ThetaRecord:

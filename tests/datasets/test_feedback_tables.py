@@ -1,0 +1,184 @@
+"""The feedback tables (format 2.1.0): rows from records and back, DuckDB reads them, a dataset
+without feedback has none (and reads as empty), and `phri dataset repair` rebuilds them from the
+session MCAP's feedback topics, after which verify, the reader and `phri dataset sql` agree."""
+
+from __future__ import annotations
+
+import dataclasses
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+
+import duckdb
+import numpy as np
+import pytest
+
+from phri_data.datasets.integrity.repair import repair_dataset
+from phri_data.datasets.integrity.verify import verify_dataset
+from phri_data.datasets.reader import open_dataset
+from phri_data.datasets.sql import run_query
+from phri_data.errors import DatasetError
+from phri_data.recorders.config import session_config_from_dict
+from phri_data.recorders.setup import build_session
+from phri_data.schema.feedback import (
+    ComparisonRecord,
+    DemonstrationRecord,
+    Feedback,
+    feedback_time_ns,
+)
+from phri_data.store.feedback_tables import (
+    FEEDBACK_TABLES,
+    extend_rows,
+    feedback_rows,
+    read_feedback_table,
+    write_feedback_tables,
+)
+from phri_data.store.manifest import read_manifest
+from phri_data.store.mcapfile.decode import decode_session
+
+MakeFeedback = Callable[..., list[Feedback]]
+FEEDBACK_RELS = [t.rel for t in FEEDBACK_TABLES.values()]
+
+
+def same(a: Feedback, b: Feedback) -> bool:
+    """Equal records: same type, scalars, and arrays of the same dtype, shape and values."""
+    if type(a) is not type(b):
+        return False
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(y, np.ndarray):
+            if not (x.dtype == y.dtype and x.shape == y.shape and np.array_equal(x, y)):
+                return False
+        elif x != y:
+            return False
+    return True
+
+
+def test_rows_round_trip_and_duckdb_reads_them(tmp_path: Path, make_feedback: MakeFeedback) -> None:
+    first, second = make_feedback(seed=1), make_feedback(seed=2)[2:]  # s1: comparisons only
+    rows = feedback_rows("s0", first)
+    extend_rows(rows, feedback_rows("s1", second))
+    assert write_feedback_tables(tmp_path, rows) == FEEDBACK_RELS
+    for kind, spec in FEEDBACK_TABLES.items():
+        back = read_feedback_table(tmp_path / spec.rel, kind)
+        want = [("s0", r) for r in first] + [("s1", r) for r in second]
+        want = [(sid, r) for sid, r in want if isinstance(r, spec.record)]
+        assert [sid for sid, _ in back] == [sid for sid, _ in want]
+        assert all(same(got, rec) for (_, got), (_, rec) in zip(back, want, strict=True))
+    comparisons = tmp_path / FEEDBACK_TABLES["comparison"].rel
+    got = duckdb.sql(
+        "SELECT session_id, index, chosen, len(waypoints_a_rad) AS w_a, phi_b[1] AS phi_b0 "
+        f"FROM read_parquet('{comparisons}') ORDER BY session_id, index"
+    ).fetchall()
+    picked = [(sid, r) for sid, recs in (("s0", first), ("s1", second)) for r in recs]
+    want_rows = [
+        (sid, r.index, r.chosen, len(r.waypoints_a_rad), float(r.phi_b[0]))
+        for sid, r in picked
+        if isinstance(r, ComparisonRecord)
+    ]
+    assert got == want_rows and len(got) == 4
+
+
+def test_no_feedback_writes_no_table_and_reads_as_empty(tmp_path: Path) -> None:
+    assert write_feedback_tables(tmp_path, {"estop": []}) == []
+    assert not (tmp_path / "tables").exists()
+    assert read_feedback_table(tmp_path / FEEDBACK_TABLES["estop"].rel, "estop") == []
+
+
+def _with_feedback(src: Path, dst: Path, feedback: list[Feedback]) -> None:
+    """``dst``: the recorded session ``src`` written again by its own session setup (steps,
+    plans, θ̂, events; no hand stream) with ``feedback`` added, as a protocol would write it."""
+    decoded = decode_session(src)
+    setup = build_session(session_config_from_dict(decoded.config))
+    with setup.open_writer(dst) as w:
+        steps = decoded.steps
+        for lo in range(0, len(steps), 1000):
+            w.write_steps(dataclasses.replace(steps, **_rows(steps, lo, lo + 1000)))
+        for plan in decoded.plans:
+            w.write_plan(plan)
+        for theta in decoded.thetas:
+            w.write_theta(theta)
+        for event in decoded.events:
+            w.write_event(event)
+        for rec in sorted(feedback, key=feedback_time_ns):
+            if isinstance(rec, ComparisonRecord):
+                w.write_comparison(rec)
+            elif isinstance(rec, DemonstrationRecord):
+                w.write_demonstration(rec)
+            else:
+                w.write_estop(rec)
+
+
+def _rows(block: object, lo: int, hi: int) -> dict[str, np.ndarray]:
+    return {f.name: getattr(block, f.name)[lo:hi] for f in dataclasses.fields(block)}  # type: ignore[arg-type]
+
+
+@pytest.fixture(scope="module")
+def repaired(
+    small: Path, tmp_path_factory: pytest.TempPathFactory, make_feedback: MakeFeedback
+) -> tuple[Path, str, list[Feedback]]:
+    """The small dataset whose first session's MCAP gained feedback, then repaired."""
+    root = tmp_path_factory.mktemp("fb") / "ds"
+    shutil.copytree(small, root)
+    sid = read_manifest(root).sessions[0]
+    mcap = root / "sessions" / f"{sid}.mcap"
+    feedback = make_feedback(seed=5)
+    _with_feedback(mcap, root / "new.mcap", feedback)
+    (root / "new.mcap").replace(mcap)
+    report = repair_dataset(root)
+    assert not report.unfixed, report.unfixed
+    return root, sid, feedback
+
+
+def test_repair_rebuilds_the_tables_from_the_mcap(
+    repaired: tuple[Path, str, list[Feedback]],
+) -> None:
+    root, sid, feedback = repaired
+    files = read_manifest(root).files
+    assert all(rel in files for rel in FEEDBACK_RELS)
+    report = verify_dataset(root)
+    assert report.ok, report.problems
+    ds = open_dataset(root)
+    back = ds.feedback(sid)
+    assert len(back) == len(feedback)
+    assert all(
+        same(a, b) for a, b in zip(back, sorted(feedback, key=feedback_time_ns), strict=True)
+    )
+    other = ds.manifest.sessions[1]
+    assert ds.feedback(other) == []
+    assert ds.feedback_table("estops").num_rows == 1
+
+
+def test_sql_views_of_the_feedback_tables(
+    repaired: tuple[Path, str, list[Feedback]], small: Path
+) -> None:
+    root, sid, _ = repaired
+    got = run_query(root, "SELECT session_id, reason FROM estops").to_pylist()
+    assert got == [{"session_id": sid, "reason": "keep-out"}]
+    query = "SELECT count(*) AS n FROM comparisons JOIN sessions USING (session_id)"
+    assert run_query(root, query).to_pylist() == [{"n": 2}]
+    empty = run_query(small, "SELECT * FROM comparisons")  # a dataset without feedback
+    assert empty.num_rows == 0 and "phi_a" in empty.column_names
+
+
+def test_verify_finds_a_table_out_of_step_with_the_mcap(
+    repaired: tuple[Path, str, list[Feedback]], tmp_path: Path
+) -> None:
+    root, _, _ = repaired
+    copy = tmp_path / "ds"
+    shutil.copytree(root, copy)
+    (copy / FEEDBACK_TABLES["estop"].rel).unlink()
+    problems = [str(p) for p in verify_dataset(copy).problems]
+    assert "tables/estops.parquet: listed in dataset.json but missing" in problems
+    report = repair_dataset(copy)
+    assert not report.unfixed and verify_dataset(copy).ok
+    assert open_dataset(copy).feedback_table("estops").num_rows == 1
+
+
+def test_a_dataset_without_feedback_has_no_feedback_table(small: Path) -> None:
+    assert not any(rel in read_manifest(small).files for rel in FEEDBACK_RELS)
+    assert not any((small / rel).exists() for rel in FEEDBACK_RELS)
+    ds = open_dataset(small)
+    assert ds.feedback_table("comparisons").num_rows == 0
+    with pytest.raises(DatasetError, match="no feedback table 'votes'"):
+        ds.feedback_table("votes")
