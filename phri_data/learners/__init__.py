@@ -46,6 +46,12 @@ _BUILT_IN: Final = (
         "qmdp:QmdpLearner",
         "Bayesian belief over a theta grid, plans on its expected value (QMDP)",
     ),
+    (
+        "rrc",
+        "rrc.learner:RRCLearner",
+        "reward-rational choice: one belief over theta from corrections, comparisons, "
+        "demonstrations and e-stops; asks comparisons by information gain",
+    ),
     # Collaborative RL learners (transport, reach)
     (
         "gp-q",
