@@ -10,16 +10,20 @@
 * ``beta_correction`` = None: qmdp's per-feature β_i = 12 α_i / θ_max,i² (24 cup/table, 12
   laptop/human; `phri_data.learners.qmdp`), the rationality at which one correction moves a
   belief of a uniform one's spread by map's step (Bajcsy et al., CoRL 2017): to first order in
-  ΔΦ the equal-effort correction likelihood is qmdp's Laplace form. A float: one β for every
-  feature.
+  ΔΦ the equal-effort correction likelihood is qmdp's Laplace form (the alternatives' mean
+  push is ≈ 0). A float: one β for every feature.
 
-Sample sizes: ``n_samples`` = 16 alternatives per correction sample and per demonstration (C
-is 17 choices; the spread of the posterior mean over seeds is a few percent of its move at 16,
-see tests/learners/test_rrc_learner.py); ``n_candidates`` = 6 comparison candidates (plans under
-grid weights, cached: at most one plan per grid point); ``demo_step_rad`` = 0.1 rad, the push
-that shapes a demonstration's alternative (about two 100 ms samples of a 25 N·m correction
-under the dense profile's μ = 0.002 rad/(N·m)). qmdp's ``n_grid`` = 11, ``switch_prob`` = 0.1,
-``replan_tol`` = 0.01; map's ``mu`` (the profile's) and ``n_deform`` = 5.
+The teacher (`phri_data.humans.teacher`) answers with the same three β = 1 by default.
+
+Sample sizes: ``n_samples`` = 16 alternatives per correction sample and per demonstration (C is
+17 choices; on the linear toy of tests/learners/test_rrc_learner.py the posterior-mean move of
+one correction varies over seeds by about 6 % of its size at 16, 11 % at 4, 3 % at 64);
+``n_candidates`` = 6 comparison candidates (plans under grid weights, cached: at most one plan
+per grid point); ``demo_step_rad`` = 0.1 rad, the push that shapes a demonstration's
+alternative: the teacher's ``demo_deform_rad``, about two 100 ms samples of a 25 N·m
+correction under the dense profile's μ = 0.002 rad/(N·m). qmdp's ``n_grid`` = 11,
+``switch_prob`` = 0.1, ``replan_tol`` = 0.01; map's ``mu`` (the profile's) and
+``n_deform`` = 5.
 """
 
 from __future__ import annotations
