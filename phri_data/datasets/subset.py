@@ -2,8 +2,9 @@
 
 `write_subset` copies, for every chosen session, its MCAP and steps table (hashing every byte
 while copying and refusing a file whose sha256 differs from its manifest), filters the
-``sessions`` / ``corrections`` / ``plans`` tables to the chosen sessions (each read once and
-checked against its manifest checksum), and writes a fresh ``dataset.json`` (sessions in the
+``sessions`` / ``corrections`` / ``plans`` tables and the feedback tables to the chosen sessions
+(each read once and checked against its manifest checksum; a feedback table left without rows
+is not written, as the recorder writes none), and writes a fresh ``dataset.json`` (sessions in the
 given order, every file re-hashed, ``format_version`` of this package). Everything is written
 into a temporary sibling folder that is renamed onto the output only when complete; on any error
 it is removed, so a failed command leaves no partial dataset. Inputs are only read.
@@ -23,7 +24,12 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from phri_data.datasets.integrity.checks import ROW_TABLES, mcap_rel, steps_rel
+from phri_data.datasets.integrity.checks import (
+    FEEDBACK_ROW_TABLES,
+    ROW_TABLES,
+    mcap_rel,
+    steps_rel,
+)
 from phri_data.datasets.reader import Dataset
 from phri_data.errors import ConfigError, DatasetError
 from phri_data.faults import NO_FAULTS, Faults, Stage
@@ -71,7 +77,7 @@ def write_subset(
     tmp = temporary_path(out)
     if tmp.exists():
         raise DatasetError(f"{tmp}: a temporary folder of this name exists; remove it first")
-    total = sum(len(p.sessions) for p in parts) * 2 + len(ROW_TABLES)
+    total = sum(len(p.sessions) for p in parts) * 2 + len(ROW_TABLES) + len(FEEDBACK_ROW_TABLES)
     done = 0
     try:
         (tmp / "sessions").mkdir(parents=True)
@@ -87,9 +93,9 @@ def write_subset(
                     done += 1
                     if progress:
                         progress(done, total)
-        for rel in ROW_TABLES.values():
+        for rel in (*ROW_TABLES.values(), *FEEDBACK_ROW_TABLES.values()):
             table = _filtered_table(parts, rel)
-            if table is not None:
+            if table is not None and (table.num_rows or rel in ROW_TABLES.values()):
                 write_parquet(tmp / rel, table, faults)
                 files[rel] = _sha256(tmp / rel)
             done += 1

@@ -5,7 +5,10 @@ session MCAP's feedback topics, after which verify, the reader and `phri dataset
 from __future__ import annotations
 
 import dataclasses
+import os
 import shutil
+import subprocess
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -17,7 +20,9 @@ from phri_data.datasets.integrity.repair import repair_dataset
 from phri_data.datasets.integrity.verify import verify_dataset
 from phri_data.datasets.reader import open_dataset
 from phri_data.datasets.sql import run_query
+from phri_data.datasets.subset import Part, write_subset
 from phri_data.errors import DatasetError
+from phri_data.faults import FAULT_ENV, FAULT_LOG_ENV, Stage
 from phri_data.recorders.config import session_config_from_dict
 from phri_data.recorders.setup import build_session
 from phri_data.schema.feedback import (
@@ -182,3 +187,70 @@ def test_a_dataset_without_feedback_has_no_feedback_table(small: Path) -> None:
     assert ds.feedback_table("comparisons").num_rows == 0
     with pytest.raises(DatasetError, match="no feedback table 'votes'"):
         ds.feedback_table("votes")
+
+
+def test_a_subset_keeps_the_feedback_of_its_sessions_only(
+    repaired: tuple[Path, str, list[Feedback]], tmp_path: Path
+) -> None:
+    root, sid, feedback = repaired
+    ds = open_dataset(root)
+    other = ds.manifest.sessions[1]
+    with_fb = write_subset([Part(ds, (sid,))], tmp_path / "a", name="a", generator={})
+    without = write_subset([Part(ds, (other,))], tmp_path / "b", name="b", generator={})
+    assert verify_dataset(with_fb).ok and verify_dataset(without).ok
+    assert len(open_dataset(with_fb).feedback(sid)) == len(feedback)
+    assert not any((without / rel).exists() for rel in FEEDBACK_RELS)
+    assert not any(rel in read_manifest(without).files for rel in FEEDBACK_RELS)
+
+
+def _phri(*args: str | Path, env: dict[str, str]) -> subprocess.CompletedProcess[str]:
+    full = {k: v for k, v in os.environ.items() if k not in (FAULT_ENV, FAULT_LOG_ENV)}
+    return subprocess.run(
+        [sys.executable, "-m", "phri_data.cli.main", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**full, "RERUN_ANALYTICS": "0", **env},
+        check=False,
+    )
+
+
+@pytest.fixture(scope="module")
+def lost_table(
+    repaired: tuple[Path, str, list[Feedback]], tmp_path_factory: pytest.TempPathFactory
+) -> tuple[Path, list[str]]:
+    """A copy of the repaired dataset without its comparisons table, and the stages
+    (``<stage> <path>`` lines) an uninterrupted repair of it passes."""
+    damaged = tmp_path_factory.mktemp("lost") / "ds"
+    shutil.copytree(repaired[0], damaged)
+    (damaged / FEEDBACK_TABLES["comparison"].rel).unlink()
+    reference = damaged.parent / "reference"
+    shutil.copytree(damaged, reference)
+    log = damaged.parent / "stages"
+    done = _phri("dataset", "repair", reference, "--quiet", env={FAULT_LOG_ENV: str(log)})
+    assert done.returncode == 0, done.stderr
+    return damaged, log.read_text().splitlines()
+
+
+@pytest.mark.parametrize("stage", [Stage.TMP_WRITTEN, Stage.BEFORE_RENAME, Stage.AFTER_RENAME])
+def test_a_kill_while_writing_a_feedback_table_loses_nothing(
+    repaired: tuple[Path, str, list[Feedback]],
+    lost_table: tuple[Path, list[str]],
+    tmp_path: Path,
+    stage: Stage,
+) -> None:
+    """Repair rewrites the lost comparisons table; SIGKILLed at each stage of that write, every
+    other file stays as it was, and the next repair finishes the job."""
+    rel = FEEDBACK_TABLES["comparison"].rel
+    reached = [line for line in lost_table[1] if line.startswith(f"{stage} ")]
+    n = 1 + next(i for i, line in enumerate(reached) if rel in line)
+    damaged = tmp_path / "ds"
+    shutil.copytree(lost_table[0], damaged)
+    before = {p: p.read_bytes() for p in damaged.rglob("*") if p.is_file()}
+    killed = _phri("dataset", "repair", damaged, "--quiet", env={FAULT_ENV: f"{stage}:{n}"})
+    assert killed.returncode == -9, killed.stderr[-500:]
+    for path, data in before.items():
+        assert path.read_bytes() == data, path
+    assert not repair_dataset(damaged).unfixed
+    assert verify_dataset(damaged).ok
+    assert (damaged / rel).read_bytes() == (repaired[0] / rel).read_bytes()
