@@ -141,8 +141,10 @@ def record(
         "corrections",
         help="Session protocol, parts joined by '+': corrections (the person pushes during the "
         "task), comparisons:N (N queries after it), estop (pressed when the end effector "
-        "enters the task's keep-out zone; estop:boltzmann: a Boltzmann-chosen stop time). "
-        "E.g. corrections+comparisons:3, comparisons:5, corrections+estop.",
+        "enters the task's keep-out zone; estop:boltzmann: a Boltzmann-chosen stop time), "
+        "demonstration[:S] (the person guides the arm for the whole task or its first S s). "
+        "E.g. corrections+comparisons:3, comparisons:5, corrections+estop, "
+        "corrections+demonstration:5.",
     ),
     teacher_param: list[str] = typer.Option(
         [],

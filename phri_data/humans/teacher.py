@@ -36,8 +36,9 @@ side and pressing a key) and T_max = 2 s, in the 1–3 s range of binary value-b
 (Clithero 2018), σ = 0.3, cap 10 s.
 
 Draws: each comparison takes exactly two numbers of the teacher's generator (a uniform, a
-normal), each demonstration or Boltzmann e-stop one uniform, so a session is reproducible
-whatever the answers.
+normal), each demonstration or Boltzmann e-stop choice one uniform (a demonstration's
+candidates are drawn from the same generator first, `phri_data.recorders.kinesthetic`), so a
+session is reproducible whatever the answers.
 """
 
 from __future__ import annotations

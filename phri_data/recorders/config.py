@@ -139,7 +139,7 @@ class RecordConfig:
 
         overrides = tuple(sorted(self.human_overrides.items()))
         task = TASKS.get(self.task)
-        check_protocol_task(parse_protocol(self.protocol), self.task, task.kind)
+        check_protocol_task(parse_protocol(self.protocol), task, self.duration_s)
         teacher = tuple(sorted(self.teacher_params.items()))
         profile = self.profile or simulation_profile(task)
         arm = self.arm or simulation_arm(task)
@@ -178,7 +178,7 @@ def check_teacher_params(spec: ProtocolSpec, overrides: dict[str, float]) -> Non
     to a protocol without comparisons, demonstrations or e-stops."""
     if not overrides:
         return
-    if spec.comparisons == spec.demonstrations == 0 and not spec.estop:
+    if spec.comparisons == 0 and not spec.estop and not spec.demonstration_s:
         raise ConfigError(
             f"--teacher-param: protocol {spec.name!r} asks for no comparison, demonstration "
             "or e-stop"

@@ -14,6 +14,10 @@ A protocol is named by a short spec, parts joined by ``+`` (`parse_protocol`):
   over its waypoint times (grounding: the plan up to the waypoint, then staying there; the
   last waypoint is "no stop"), and press at that time. After a stop the robot holds its
   configuration at the press for the rest of the session and the person lets go;
+* ``demonstration`` or ``demonstration:S`` — the person guides the arm along a near-optimal
+  path for the whole task, or its first S seconds (whole waypoint intervals), then lets the
+  robot go on under the learner's plan (`phri_data.recorders.kinesthetic`); no e-stop is
+  watched while they guide.
 
 The default, ``corrections``, is the toolkit's behaviour before protocols existed: its
 sessions are byte-identical to those recorded before. Feedback protocols need an objective
@@ -24,8 +28,8 @@ Comparison pairs come from the learner when it is a `FeedbackLearner`
 drawn uniformly from the learners' weight box [θ_min, θ_max] of the context (which holds θ0),
 query kind "random". Every answer is a `ComparisonRecord` written through the sink, appended
 to `SessionRun.feedback` and given to a `FeedbackLearner` (``observe_feedback``); an e-stop
-likewise as an `EStopRecord`. A new plan or θ̂ that feedback causes is logged at the
-feedback's time (after the task: at the answer's time).
+and a demonstration likewise as an `EStopRecord` / `DemonstrationRecord`. A new plan or θ̂
+that feedback causes is logged at the feedback's time (after the task: at the answer's time).
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ from numpy.typing import NDArray
 from phri_data.errors import RecorderError
 from phri_data.learners.base import FeedbackLearner, Observation
 from phri_data.planning.trajectory import Trajectory
+from phri_data.recorders.kinesthetic import KinestheticDemonstration
 from phri_data.recorders.protocol_spec import (
     DEFAULT_PROTOCOL,
     ESTOP_MODES,
@@ -85,12 +90,23 @@ class SessionFeedback:
 
         self._zone = keepout_zone(setup.task.name) if self.spec.estop == "keep-out" else None
         self._entered_s: float | None = None
+        self.demonstration = (
+            KinestheticDemonstration(setup, self.spec.demonstration_s)
+            if self.spec.demonstration_s
+            else None
+        )
         self._stop_at_s = self._boltzmann_stop() if self.spec.estop == "boltzmann" else None
 
-    @property
-    def released(self) -> bool:
-        """Whether the person has let go of the robot (after an e-stop)."""
-        return self.hold_q is not None
+    def guided(self, t_s: float) -> Trajectory | None:
+        """The path the person leads the arm along at session time t_s (a demonstration's
+        segment), None when the robot follows its plan."""
+        demo = self.demonstration
+        return demo.guided if demo is not None and demo.active(t_s) else None
+
+    def hands_off(self, t_s: float) -> bool:
+        """Whether the session's human model is kept from pushing at t_s (s): after an e-stop
+        the person has let go, during a demonstration they guide instead."""
+        return self.hold_q is not None or self.guided(t_s) is not None
 
     def _emit(self, writer: SessionSink, rec: Feedback) -> None:
         if isinstance(rec, ComparisonRecord):
@@ -104,7 +120,14 @@ class SessionFeedback:
             self.learner.observe_feedback(rec)
 
     def after_sample(self, writer: SessionSink, obs: Observation) -> None:
-        """Watch for the e-stop at an interaction sample (after the learner observed it)."""
+        """At an interaction sample (after the learner observed it): the demonstration's
+        progress and the e-stop watch (not while the person guides the arm)."""
+        if self.demonstration is not None:
+            demonstrated = self.demonstration.sample(obs)
+            if demonstrated is not None:
+                self._emit(writer, demonstrated)
+            if self.demonstration.active(obs.t_s):
+                return
         if self.hold_q is not None or not self.spec.estop:
             return
         t = obs.t_s

@@ -6,27 +6,34 @@ Kept apart from the running protocol, which needs the session setup that needs t
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import Final
+from typing import TYPE_CHECKING, Final
 
 from phri_data.errors import ConfigError
 
+if TYPE_CHECKING:
+    from phri_data.tasks.base import Task
+
 DEFAULT_PROTOCOL: Final = "corrections"
 MAX_QUERIES: Final = 100
-"""Most comparison queries (or demonstrations) one session asks."""
+"""Most comparison queries one session asks."""
 ESTOP_MODES: Final = ("keep-out", "boltzmann")
-SPEC_HELP: Final = "parts joined by '+': corrections, comparisons:N, estop[:keep-out|boltzmann]"
+SPEC_HELP: Final = (
+    "parts joined by '+': corrections, comparisons:N, estop[:keep-out|boltzmann], demonstration[:S]"
+)
 
 
 @dataclass(frozen=True)
 class ProtocolSpec:
     """A parsed protocol: corrections on/off, the number of comparison queries after the task,
-    the e-stop mode ("": none, else an `ESTOP_MODES` name) and the number of demonstrations."""
+    the e-stop mode ("": none, else an `ESTOP_MODES` name) and the length (s) of the
+    demonstrated segment from t = 0 (0: none; inf: the whole task)."""
 
     corrections: bool = True
     comparisons: int = 0
     estop: str = ""
-    demonstrations: int = 0
+    demonstration_s: float = 0.0
 
     @property
     def name(self) -> str:
@@ -36,12 +43,10 @@ class ProtocolSpec:
             parts.append(f"comparisons:{self.comparisons}")
         if self.estop:
             parts.append("estop" if self.estop == "keep-out" else f"estop:{self.estop}")
-        if self.demonstrations:
-            parts.append(
-                "demonstration"
-                if self.demonstrations == 1
-                else f"demonstration:{self.demonstrations}"
-            )
+        if self.demonstration_s == math.inf:
+            parts.append("demonstration")
+        elif self.demonstration_s:
+            parts.append(f"demonstration:{self.demonstration_s:g}")
         return "+".join(parts)
 
     @property
@@ -66,6 +71,8 @@ def parse_protocol(text: str, flag: str = "--protocol") -> ProtocolSpec:
             values["comparisons"] = _count(text, flag, name, arg if sep else "1")
         elif name == "estop" and (not sep or arg in ESTOP_MODES):
             values["estop"] = arg if sep else "keep-out"
+        elif name == "demonstration":
+            values["demonstration_s"] = _seconds(text, flag, arg) if sep else math.inf
         else:
             raise ConfigError(f"{flag} {text!r}: unknown part {part.strip()!r}; {SPEC_HELP}")
     return ProtocolSpec(**values)  # type: ignore[arg-type]
@@ -83,16 +90,43 @@ def _count(text: str, flag: str, name: str, arg: str) -> int:
     return n
 
 
-def check_protocol_task(spec: ProtocolSpec, task_name: str, task_kind: str) -> None:
-    """Raise `ConfigError` when the task cannot run the protocol (module docstring)."""
+def _seconds(text: str, flag: str, arg: str) -> float:
+    try:
+        value = float(arg)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise ConfigError(
+            f"{flag} {text!r}: demonstration takes a segment length in seconds > 0, e.g. "
+            f"demonstration:5, got {arg!r}"
+        )
+    return value
+
+
+def check_protocol_task(spec: ProtocolSpec, task: Task, duration_s: float | None) -> None:
+    """Raise `ConfigError` when the task cannot run the protocol in a session of duration_s
+    (None: the task's own): feedback needs an objective task, a keep-out e-stop a zone, and a
+    demonstrated segment whole waypoint intervals within the session."""
     if spec.is_default:
         return
-    if task_kind != "objective":
+    name = spec.name
+    if task.kind != "objective":
         raise ConfigError(
-            f"--protocol {spec.name!r}: needs an objective task (the study tasks); task "
-            f"{task_name!r} is {task_kind}"
+            f"--protocol {name!r}: needs an objective task (the study tasks); task "
+            f"{task.name!r} is {task.kind}"
         )
     from phri_data.tasks.zones import keepout_zone  # here: parsing a spec needs no kinematics
 
-    if spec.estop == "keep-out" and keepout_zone(task_name) is None:
-        raise ConfigError(f"--protocol {spec.name!r}: task {task_name!r} has no keep-out zone")
+    if spec.estop == "keep-out" and keepout_zone(task.name) is None:
+        raise ConfigError(f"--protocol {name!r}: task {task.name!r} has no keep-out zone")
+    if spec.demonstration_s and spec.demonstration_s != math.inf:
+        session_s = task.duration_s if duration_s is None else duration_s
+        intervals = spec.demonstration_s / task.waypoint_dt_s
+        if abs(intervals - round(intervals)) > 1e-9 or spec.demonstration_s > min(
+            session_s, task.duration_s
+        ):
+            raise ConfigError(
+                f"--protocol {name!r}: the demonstrated segment must be whole "
+                f"{task.waypoint_dt_s:g} s waypoint intervals of task {task.name!r}, at most "
+                f"{min(session_s, task.duration_s):g} s"
+            )

@@ -15,8 +15,9 @@ switches to a new plan at the next block.
 
 Feedback protocols (`phri_data.recorders.protocol`, `SessionFeedback`): after each interaction
 sample the protocol watches for the e-stop; once pressed, the plan reference is the stop
-configuration held still and the person lets go (zero wrench). Comparison queries follow the
-task's end.
+configuration held still and the person lets go (zero wrench). While the person demonstrates
+(kinesthetic teaching) the reference is the path they guide the arm along. Comparison queries
+follow the task's end.
 
 Nothing reads the wall clock: the same SessionConfig gives byte-identical outputs.
 """
@@ -146,7 +147,8 @@ class _Loop:
         hold = self.feedback.hold_q
         if hold is not None:
             return np.tile(hold, (k1 - k0, 1)), np.zeros((k1 - k0, 7))
-        plan = self.s.learner.plan()
+        guided = self.feedback.guided(k0 * PHYSICS_DT_S)
+        plan = self.s.learner.plan() if guided is None else guided
         if self._reference is None or self._reference[0] is not plan:
             spline = self.s.interpolator(plan)
             # windows of 1, 2, 4 … blocks up to REFERENCE_WINDOW samples: a plan kept for long
@@ -185,7 +187,7 @@ class _Loop:
                 k0, k1 = b * blk, (b + 1) * blk
                 qd_b, qdd_b = self._plan_rows(k0, k1)
                 q_des[k0:k1], qd_des[k0:k1] = qd_b, qdd_b
-                if self.feedback.released:
+                if self.feedback.hands_off(t_s[k0]):
                     w = np.zeros((blk, 6))
                 else:
                     w = s.human.wrench(t_s[k0:k1], *ee.delayed(k0, k1, self.delay_steps))

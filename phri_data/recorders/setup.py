@@ -169,7 +169,7 @@ def build_session(config: SessionConfig, learner: Learner | None = None) -> Sess
     task = TASKS.get(config.task)
     check_session_duration(config, task)
     protocol = parse_protocol(config.protocol)
-    check_protocol_task(protocol, task.name, task.kind)
+    check_protocol_task(protocol, task, config.duration_s)
     if learner is None:
         learner = make_learner(config.learner, dict(config.learner_params))
     if not learner.applies_to(task.kind):

@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
+import math
 import re
 from pathlib import Path
 from typing import Any
@@ -43,6 +44,16 @@ def _config(task: str, protocol: str, duration_s: float, learner: str = "none") 
         ("corrections+estop", ProtocolSpec(estop="keep-out"), "corrections+estop"),
         ("estop:keep-out", ProtocolSpec(corrections=False, estop="keep-out"), "estop"),
         ("estop:boltzmann", ProtocolSpec(corrections=False, estop="boltzmann"), "estop:boltzmann"),
+        (
+            "demonstration",
+            ProtocolSpec(corrections=False, demonstration_s=math.inf),
+            "demonstration",
+        ),
+        (
+            "demonstration:5+corrections",
+            ProtocolSpec(demonstration_s=5.0),
+            "corrections+demonstration:5",
+        ),
     ],
 )
 def test_good_specs_parse_to_their_canonical_name(
@@ -65,6 +76,8 @@ def test_good_specs_parse_to_their_canonical_name(
         ("corrections+corrections", "'corrections' appears twice"),
         ("estop:sometimes", "unknown part 'estop:sometimes'"),
         ("corrections:2", "unknown part 'corrections:2'"),
+        ("demonstration:-1", "segment length in seconds > 0"),
+        ("demonstration:inf", "segment length in seconds > 0"),
     ],
 )
 def test_bad_specs_name_the_flag_and_value(text: str, message: str) -> None:
@@ -96,6 +109,10 @@ def test_protocols_the_task_cannot_run_are_config_errors() -> None:
     with pytest.raises(ConfigError, match=r"needs an objective task.*'transport'"):
         RecordConfig(
             task="transport", learner="none", human="rational", protocol="estop"
+        ).session_configs()
+    with pytest.raises(ConfigError, match=r"whole 0.5 s waypoint intervals .* at most 2 s"):
+        RecordConfig(
+            task="cup", learner="none", human="r", duration_s=2.0, protocol="demonstration:2.5"
         ).session_configs()
     with pytest.raises(ConfigError, match=r"--teacher-param: .*no comparison"):
         RecordConfig(task="cup", learner="none", human="r", teacher_params={"beta_estop": 1.0})
