@@ -22,7 +22,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from phri_data.datasets.integrity.manifest_check import lenient_manifest
-from phri_data.datasets.integrity.verify import EXPECTED_TOPICS
+from phri_data.datasets.integrity.verify import BASE_TOPICS
 from phri_data.datasets.reader import open_intact
 from phri_data.errors import PhriDataError
 from phri_data.store.manifest import read_manifest
@@ -81,7 +81,7 @@ def _only_phri_errors(call: Any, *args: Any) -> Any:
 @given(data=st.data())
 def test_mcap_readers_raise_only_phri_data_errors(seed_mcap: bytes, data: st.DataObject) -> None:
     blob = data.draw(mutated(seed_mcap))
-    check = _only_phri_errors(check_mcap, blob, "fuzz", EXPECTED_TOPICS, "ros2")
+    check = _only_phri_errors(check_mcap, blob, "fuzz", BASE_TOPICS, "ros2")
     with tempfile.TemporaryDirectory() as tmp:
         src, dst = Path(tmp) / "in.mcap", Path(tmp) / "out.mcap"
         src.write_bytes(blob)

@@ -90,7 +90,7 @@ def test_no_feedback_writes_no_table_and_reads_as_empty(tmp_path: Path) -> None:
     assert read_feedback_table(tmp_path / FEEDBACK_TABLES["estop"].rel, "estop") == []
 
 
-def _with_feedback(src: Path, dst: Path, feedback: list[Feedback]) -> None:
+def with_feedback(src: Path, dst: Path, feedback: list[Feedback]) -> None:
     """``dst``: the recorded session ``src`` written again by its own session setup (steps,
     plans, θ̂, events; no hand stream) with ``feedback`` added, as a protocol would write it."""
     decoded = decode_session(src)
@@ -128,7 +128,7 @@ def repaired(
     sid = read_manifest(root).sessions[0]
     mcap = root / "sessions" / f"{sid}.mcap"
     feedback = make_feedback(seed=5)
-    _with_feedback(mcap, root / "new.mcap", feedback)
+    with_feedback(mcap, root / "new.mcap", feedback)
     (root / "new.mcap").replace(mcap)
     report = repair_dataset(root)
     assert not report.unfixed, report.unfixed

@@ -7,7 +7,7 @@ topic must be what the Python scan (`scan_mcap`, file order, no index) finds.
 Covered: simulated sessions of every task and learner kind over many seeds (the three sessions
 an older writer cut with a chunk end time before its last message included), imported CoRL 2017
 and HRI 2018 study sessions, files rebuilt by `phri dataset repair` (a killed recording, and each
-damage of `chunk_damage`), merged and split datasets. Needs node and
+damage of `chunk_damage`), merged and split datasets, a session with feedback. Needs node and
 ``npm ci --prefix tests/foxglove``; skipped (saying so) without them.
 """
 
@@ -23,10 +23,12 @@ from typing import Any, NoReturn
 import pytest
 from bad_corpus import rehash
 from chunk_damage import DAMAGE
+from test_feedback_tables import with_feedback
 
 from phri_data.cli.main import main
 from phri_data.datasets.integrity.repair import repair_dataset
 from phri_data.datasets.integrity.verify import verify_dataset
+from phri_data.schema.feedback import Feedback
 from phri_data.store.mcapfile.scan import scan_mcap
 
 FOXGLOVE = Path(__file__).resolve().parents[1] / "foxglove"
@@ -175,3 +177,15 @@ def test_merged_and_split_sessions_open(
     paths = mcaps(merged, parts)
     assert len(paths) == 2 * (4 + 1 + 2)
     assert_foxglove_opens(node, paths)
+
+
+def test_feedback_topics_open(
+    node: str, small: Path, tmp_path: Path, make_feedback: Callable[..., list[Feedback]]
+) -> None:
+    """A session with every feedback kind (format 2.1.0: channels added at first use)."""
+    mcap = tmp_path / "feedback.mcap"
+    with_feedback(next((small / "sessions").glob("*.mcap")), mcap, make_feedback(seed=5))
+    assert_foxglove_opens(node, [mcap])
+    topics = foxglove_read(node, [mcap])[0]["topics"]
+    assert (topics["/human/comparison"], topics["/human/demonstration"]) == (2, 1)
+    assert topics["/human/estop"] == 1

@@ -14,7 +14,7 @@ from mcap.writer import CompressionType, Writer
 
 from phri_data.cli.main import main
 from phri_data.datasets.integrity.repair import repair_dataset
-from phri_data.datasets.integrity.verify import EXPECTED_TOPICS, Problem, verify_dataset
+from phri_data.datasets.integrity.verify import BASE_TOPICS, Problem, verify_dataset
 from phri_data.store.mcapfile.check import check_mcap
 
 SESSION = f"sessions/{S0}.mcap"
@@ -61,7 +61,7 @@ def no_statistics(small: Path, tmp_path: Path) -> Path:
 
 def test_a_missing_statistics_record_is_policy_not_damage(no_statistics: Path) -> None:
     data = (no_statistics / SESSION).read_bytes()
-    check = check_mcap(data, SESSION, EXPECTED_TOPICS, profile="ros2")
+    check = check_mcap(data, SESSION, BASE_TOPICS, profile="ros2")
     assert check.valid and check.problems == []
     assert check.policy == ["summary has no Statistics record"]
     assert not check.ok and check.findings == check.policy

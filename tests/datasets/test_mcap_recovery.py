@@ -10,7 +10,7 @@ from mcap.reader import make_reader
 from mcap.records import Message
 from mcap.stream_reader import StreamReader
 
-from phri_data.datasets.integrity.verify import EXPECTED_TOPICS
+from phri_data.datasets.integrity.verify import BASE_TOPICS
 from phri_data.errors import DatasetError
 from phri_data.store.mcapfile.check import check_mcap
 from phri_data.store.mcapfile.recovery import RECOVERY_METADATA, recover_mcap
@@ -50,7 +50,7 @@ def test_an_intact_file_is_copied_message_for_message(session_file: Path, tmp_pa
     assert (
         report.messages == len(_messages(out)) and report.bytes_total == session_file.stat().st_size
     )
-    check = check_mcap(out.read_bytes(), "copy", EXPECTED_TOPICS, profile="ros2")
+    check = check_mcap(out.read_bytes(), "copy", BASE_TOPICS, profile="ros2")
     assert check.ok, check.problems
     assert (
         check.metadata["session"]
@@ -90,7 +90,7 @@ def test_a_corrupt_chunk_is_skipped_and_the_rest_kept(session_file: Path, tmp_pa
     data[middle + 200] ^= 0x01  # inside the compressed payload of one chunk
     src = tmp_path / "flip.mcap"
     src.write_bytes(bytes(data))
-    problems = check_mcap(bytes(data), "flip", EXPECTED_TOPICS).problems
+    problems = check_mcap(bytes(data), "flip", BASE_TOPICS).problems
     assert problems == [f"chunk at byte {middle}: chunk CRC mismatch (data corrupted)"]
     report = recover_mcap(src, tmp_path / "rec.mcap")
     assert report.chunks_corrupt == 1 and report.chunks_recovered == len(offsets) - 1
@@ -127,13 +127,13 @@ def test_nothing_to_recover_is_a_dataset_error_and_writes_nothing(
 
 def test_check_reports_unindexed_and_foreign_files(session_file: Path) -> None:
     data = session_file.read_bytes()
-    assert check_mcap(data, "ok", EXPECTED_TOPICS, profile="ros2").ok
+    assert check_mcap(data, "ok", BASE_TOPICS, profile="ros2").ok
     # the caller's requirements are policy: the file itself is a valid MCAP
     other = check_mcap(data, "p", profile="ros1")
     assert other.valid and not other.ok and "profile" in other.policy[0]
-    fewer = {k: v for k, v in EXPECTED_TOPICS.items() if k != "/events"}
+    fewer = {k: v for k, v in BASE_TOPICS.items() if k != "/events"}
     assert check_mcap(data, "t", fewer).findings == ["unexpected channels ['/events']"]
-    wrong = {**EXPECTED_TOPICS, "/events": "std_msgs/msg/Int32"}
+    wrong = {**BASE_TOPICS, "/events": "std_msgs/msg/Int32"}
     assert "schema 'std_msgs/msg/String'" in check_mcap(data, "w", wrong).policy[0]
     # the stream reader of the mcap library reads the recovered summary-less prefix too
     with session_file.open("rb") as f:

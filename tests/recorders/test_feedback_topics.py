@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import shutil
+import struct
 import subprocess
 from collections.abc import Callable
 from pathlib import Path
@@ -32,6 +33,7 @@ from phri_data.schema.feedback import (
 from phri_data.schema.feedback_codec import FEEDBACK_TOPICS, decode_feedback
 from phri_data.schema.records import EventRecord, StepBlock
 from phri_data.schema.topics import DEFERRED_TOPICS, TOPICS
+from phri_data.store.mcapfile.recovery import recover_mcap
 
 MakeFeedback = Callable[..., list[Feedback]]
 RERUN = shutil.which("rerun")
@@ -183,3 +185,27 @@ def test_bad_feedback_names_the_file_and_field(
         with pytest.raises(RecorderError, match="earlier than the last one"):
             w.write_estop(dataclasses.replace(stop, index=1, t_ns=stop.t_ns - 1))
     assert check_session_mcap(path.read_bytes(), path.name).ok
+
+
+def test_a_file_that_lost_its_summary_recovers_every_feedback_message(
+    with_feedback: tuple[Path, list[Feedback]], tmp_path: Path
+) -> None:
+    """The Channel records written between chunks are what a crashed file's recovery (no
+    summary to read them from) finds the feedback channels by."""
+    path, records = with_feedback
+    data = path.read_bytes()
+    summary_start = struct.unpack_from("<Q", data, len(data) - 8 - 20)[0]
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[:summary_start])
+    out = tmp_path / "recovered.mcap"
+    recover_mcap(cut, out)
+    with out.open("rb") as f:
+        got = [
+            decode_feedback(channel.topic, msg.data)
+            for _, channel, msg in make_reader(f).iter_messages(
+                topics=list(FEEDBACK_TOPICS.values()), log_time_order=True
+            )
+        ]
+    assert [type(r) for r in got] == [type(r) for r in records]
+    assert [feedback_time_ns(r) for r in got] == [feedback_time_ns(r) for r in records]
+    assert check_session_mcap(out.read_bytes(), out.name).ok

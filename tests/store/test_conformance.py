@@ -30,7 +30,7 @@ import pytest
 from mcap.reader import make_reader
 
 from phri_data.cli.main import main
-from phri_data.datasets.integrity.verify import EXPECTED_TOPICS, verify_dataset
+from phri_data.datasets.integrity.verify import BASE_TOPICS, verify_dataset
 from phri_data.store.mcapfile.check import check_mcap
 from phri_data.store.mcapfile.recovery import recover_mcap
 from phri_data.store.mcapfile.scan import scan_mcap
@@ -195,7 +195,7 @@ def test_the_projects_own_files_have_neither_damage_nor_policy_findings(tmp_path
     args = ["record", "--task", "cup", "--learner", "none", "--sessions", "1", "--duration", "2"]
     assert main([*args, "--seed", "0", "--out", str(ds), "--quiet"]) == 0
     session = next((ds / "sessions").glob("*.mcap"))
-    check = check_mcap(session.read_bytes(), session.name, EXPECTED_TOPICS, profile="ros2")
+    check = check_mcap(session.read_bytes(), session.name, BASE_TOPICS, profile="ros2")
     assert check.ok and not check.problems and not check.policy
     rebuilt = tmp_path / "rebuilt.mcap"
     assert recover_mcap(session, rebuilt).lossless

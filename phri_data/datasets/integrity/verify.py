@@ -56,7 +56,7 @@ from phri_data.datasets.integrity.verify_tables import (
     check_steps,
 )
 from phri_data.errors import DatasetError
-from phri_data.schema.topics import OPTIONAL_TOPICS, TOPICS
+from phri_data.schema.topics import DEFERRED_TOPICS, OPTIONAL_TOPICS, TOPICS
 from phri_data.store.atomic import is_temporary
 from phri_data.store.file_table import FileEntry
 from phri_data.store.manifest import Manifest, check_format_version, scan_files
@@ -67,6 +67,9 @@ from phri_data.store.paths import MANIFEST_NAME, dataset_path
 
 EXPECTED_TOPICS: Final = {t.name: t.schema_name for t in TOPICS}
 """Topic -> schema name of every channel a session MCAP has (`OPTIONAL_TOPICS` may be missing)."""
+BASE_TOPICS: Final = {k: v for k, v in EXPECTED_TOPICS.items() if k not in DEFERRED_TOPICS}
+"""Topic -> schema name of the channels every session MCAP of this version has: the
+`DEFERRED_TOPICS` (feedback) exist only in a session with feedback of their kind."""
 ProgressCallback = Callable[[int, int], None]
 
 
