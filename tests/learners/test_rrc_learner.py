@@ -244,3 +244,18 @@ def test_propose_comparison_asks_two_different_candidates() -> None:
 def test_bad_settings_are_one_line_errors(key: str, value: str, message: str) -> None:
     with pytest.raises(LearnerError, match=f"^rrc: {message}"):
         make_learner("rrc", {key: value})
+
+
+def test_feedback_closes_an_open_correction_and_its_plan_is_not_a_deformation() -> None:
+    """A comparison arriving mid-correction first closes the correction (one update), then
+    updates on itself; the plan it causes is logged as planned, not deformed."""
+    context = toy_context(linear_features)
+    rrc = RRCLearner(prior="uniform", switch_prob=0.0, beta_correction=2.0)
+    rrc.reset(context, np.random.default_rng(0))
+    tau = np.zeros(7)
+    tau[0] = 20.0
+    rrc.observe(push_at(context, 2.05, tau))
+    assert rrc.deformed_ is not None and rrc.n_updates_["correction"] == 0
+    rrc.observe_feedback(comparison(np.array([1.0, 0.0, 3.0]), np.array([1.0, 3.0, 0.0]), 0))
+    assert rrc.n_updates_["correction"] == 1 and rrc.n_updates_["comparison"] == 1
+    assert rrc.deformed_ is None and rrc.plan_version_ >= 2

@@ -61,7 +61,8 @@ class RRCLearner:
     Learned state: ``belief_`` (`GridBelief`: support (G, F), probabilities (G,)); ``theta_``
     (F,) its mean; ``theta_planned_`` (F,) the weights of the current plan; ``beta_`` per kind
     (the correction's (F,), the others scalars); ``n_updates_`` per feedback kind;
-    ``plan_version_``; ``deformed_`` (ξ_H of the last correction sample); ``last_query_`` (the
+    ``plan_version_``; ``deformed_`` (ξ_H of the last correction sample, None once another
+    kind of feedback updated the belief); ``last_query_`` (the
     last comparison asked: candidate grid indices, the pair, its kind).
     """
 
@@ -289,6 +290,8 @@ class RRCLearner:
         context, plan = self._require()
         self.belief_ = self._require_belief().updated(log_lik, self.settings["switch_prob"])
         self.n_updates_[kind] += 1
+        if kind != "correction":
+            self.deformed_ = None  # the new plan is not a correction's (the recorder logs it)
         self.theta_ = self.belief_.mean(context.theta0, context.theta_max)
         if not self._moved(context):
             return
