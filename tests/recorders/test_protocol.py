@@ -223,3 +223,31 @@ def test_cli_rejects_a_bad_protocol_in_one_line(
     assert result.err.strip().count("\n") == 0
     assert "--protocol 'comparisons:0'" in result.err
     assert not (tmp_path / "run").exists()
+
+
+def test_boltzmann_estop_stops_at_a_plan_waypoint_time_and_holds() -> None:
+    # the θ0 plan crosses the laptop (θ*ᵀΦ ≈ 100 against a few cost units for stopping
+    # before it): "no stop" has a probability below e^-50
+    run = run_session(_config("laptop", "estop:boltzmann", 15.0), None)
+    stops = [r for r in run.feedback if isinstance(r, EStopRecord)]
+    assert len(stops) == 1
+    stop = stops[0]
+    assert stop.reason == "boltzmann" and stop.t_ns % 500_000_000 == 0  # a waypoint time
+    steps = run.steps[0]
+    settled = steps.t_ns >= stop.t_ns + 1_000_000_000
+    assert settled.sum() > 500
+    assert np.abs(steps.qd_rad_s[settled]).max() < 0.02
+
+
+def test_closed_loop_evaluation_takes_a_protocol() -> None:
+    from phri_data.evaluators.closed_loop import closed_loop_learner
+
+    config = _config("laptop", "corrections", 12.0)
+    free, _ = closed_loop_learner(config, "none", protocol="corrections")
+    stopped, _ = closed_loop_learner(config, "none", protocol="estop")
+    recorded, _ = closed_loop_learner(config, "none")
+    assert recorded.metrics == free.metrics
+    # held in the zone: the executed path is shorter (less efficiency cost) than the free one
+    assert stopped.metrics["efficiency_cost"] < 0.8 * free.metrics["efficiency_cost"]
+    with pytest.raises(ConfigError, match="--protocol 'sometimes'"):
+        closed_loop_learner(config, "none", protocol="sometimes")
