@@ -1,25 +1,30 @@
-"""`phri dataset info`: what a dataset holds, from ``dataset.json`` and ``sessions.parquet`` only.
+"""`phri dataset info`: what a dataset holds, from ``dataset.json`` and ``sessions.parquet``
+(and the feedback tables' footers).
 
 No MCAP, no 1 kHz table and no per-session file is opened or stat'ed, so the cost does not
 grow with the recorded data: the checks of `open_intact` (the manifest head, the file table's
-columns, the sessions table), then vectorised counts over ``sessions.parquet`` and sums over
-the file table (``benchmarks/dataset_scale.py``: ~0.5 s at 10^5 sessions on 2 loaded cores,
-linear in them).
+columns, the sessions table), then vectorised counts over ``sessions.parquet``, sums over the
+file table and the row counts of the feedback tables of format 2.1.0, read from their footers
+(``benchmarks/dataset_scale.py``: ~0.5 s at 10^5 sessions on 2 loaded cores, linear in them).
 """
 
 from __future__ import annotations
 
 import os
 from collections import Counter
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
 import pyarrow.compute as pc
+import pyarrow.parquet as pq
 
+from phri_data.datasets.integrity.checks import FEEDBACK_ROW_TABLES
 from phri_data.datasets.reader import open_intact
 from phri_data.datasets.sql import aligned_lines
+from phri_data.errors import DatasetError
 from phri_data.provenance import describe
 from phri_data.store.file_table import total_bytes
 
@@ -47,6 +52,9 @@ class DatasetInfo:
     """(task, learner, human, sessions, total duration s), sorted."""
     provenance: Any = None
     """dataset.json's package versions (`phri_data.provenance`); None: not recorded."""
+    feedback: Counter[str] = field(default_factory=Counter)
+    """Rows per feedback table (``comparisons``, ``demonstrations``, ``estops``; format 2.1.0)
+    that the dataset has, from each table's Parquet footer."""
 
 
 def dataset_info(root: str | os.PathLike[str]) -> DatasetInfo:
@@ -82,7 +90,20 @@ def dataset_info(root: str | os.PathLike[str]) -> DatasetInfo:
         table_bytes=total_bytes(files, ".parquet"),
         groups=tuple(groups),
         provenance=ds.manifest.provenance,
+        feedback=_feedback_rows(ds.path, files),
     )
+
+
+def _feedback_rows(root: Path, files: Mapping[str, object]) -> Counter[str]:
+    """Rows of each listed feedback table (its footer's count: no row is read)."""
+    out: Counter[str] = Counter()
+    for name, rel in FEEDBACK_ROW_TABLES.items():
+        if rel in files:
+            try:
+                out[name] = pq.read_metadata(root / rel).num_rows
+            except (pa.ArrowException, OSError) as err:
+                raise DatasetError(f"{root / rel}: not a readable Parquet file: {err}") from err
+    return out
 
 
 def info_lines(info: DatasetInfo) -> list[str]:
@@ -97,6 +118,7 @@ def info_lines(info: DatasetInfo) -> list[str]:
         ("human models", _counts(info.humans)),
         ("sources", _counts(info.sources)),
         ("duration", f"{info.duration_s:.1f} s ({info.duration_s / 3600:.2f} h)"),
+        *([("feedback", _counts(info.feedback))] if info.feedback else []),
         (
             "size",
             f"{_size(info.bytes)} in {info.files} files "

@@ -16,6 +16,7 @@ import duckdb
 import numpy as np
 import pytest
 
+from phri_data.datasets.info import dataset_info, info_lines
 from phri_data.datasets.integrity.repair import repair_dataset
 from phri_data.datasets.integrity.verify import verify_dataset
 from phri_data.datasets.reader import open_dataset
@@ -254,3 +255,13 @@ def test_a_kill_while_writing_a_feedback_table_loses_nothing(
     assert not repair_dataset(damaged).unfixed
     assert verify_dataset(damaged).ok
     assert (damaged / rel).read_bytes() == (repaired[0] / rel).read_bytes()
+
+
+def test_info_counts_the_feedback_only_where_there_is_some(
+    repaired: tuple[Path, str, list[Feedback]], small: Path
+) -> None:
+    info = dataset_info(repaired[0])
+    assert info.feedback == {"comparisons": 2, "demonstrations": 1, "estops": 1}
+    line = next(x for x in info_lines(info) if x.startswith("feedback"))
+    assert line.endswith("comparisons (2), demonstrations (1), estops (1)")
+    assert not any(x.startswith("feedback") for x in info_lines(dataset_info(small)))
