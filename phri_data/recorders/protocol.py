@@ -53,6 +53,7 @@ from phri_data.recorders.protocol_spec import (
     parse_protocol,
 )
 from phri_data.schema.feedback import QUERY_KINDS, ComparisonRecord, EStopRecord, Feedback
+from phri_data.tasks.zones import keepout_zone
 
 if TYPE_CHECKING:
     from phri_data.recorders.setup import SessionSetup
@@ -86,8 +87,6 @@ class SessionFeedback:
         self.hold_q: Array | None = None
         learner = setup.learner
         self.learner = learner if isinstance(learner, FeedbackLearner) else None
-        from phri_data.tasks.zones import keepout_zone
-
         self._zone = keepout_zone(setup.task.name) if self.spec.estop == "keep-out" else None
         self._entered_s: float | None = None
         self.demonstration = (
@@ -185,7 +184,7 @@ class SessionFeedback:
                     f"{', '.join(QUERY_KINDS)}"
                 )
         else:
-            a, b, query = self._random_pair(), self._random_pair(), "random"
+            a, b, query = self._random_plan(), self._random_plan(), "random"
         phi_a = s.context.features(a.waypoints_rad)
         phi_b = s.context.features(b.waypoints_rad)
         chosen, response_s = s.teacher.compare(phi_a, phi_b)
@@ -205,7 +204,7 @@ class SessionFeedback:
             phi_b=phi_b,
         )
 
-    def _random_pair(self) -> Trajectory:
+    def _random_plan(self) -> Trajectory:
         """The whole-task plan of weights drawn uniformly from [θ_min, θ_max]."""
         ctx = self.setup.context
         theta = self.setup.query_rng.uniform(ctx.theta_min, ctx.theta_max)
