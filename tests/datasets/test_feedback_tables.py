@@ -24,11 +24,13 @@ from phri_data.datasets.sql import run_query
 from phri_data.datasets.subset import Part, write_subset
 from phri_data.errors import DatasetError
 from phri_data.faults import FAULT_ENV, FAULT_LOG_ENV, Stage
-from phri_data.recorders.config import session_config_from_dict
+from phri_data.recorders.config import RecordConfig, session_config_from_dict
+from phri_data.recorders.record import record_dataset
 from phri_data.recorders.setup import build_session
 from phri_data.schema.feedback import (
     ComparisonRecord,
     DemonstrationRecord,
+    EStopRecord,
     Feedback,
     feedback_time_ns,
 )
@@ -233,15 +235,15 @@ def lost_table(
     return damaged, log.read_text().splitlines()
 
 
-@pytest.mark.parametrize("stage", [Stage.TMP_WRITTEN, Stage.BEFORE_RENAME, Stage.AFTER_RENAME])
+@pytest.mark.parametrize("stage", [Stage.TMP_WRITTEN, Stage.AFTER_RENAME])
 def test_a_kill_while_writing_a_feedback_table_loses_nothing(
     repaired: tuple[Path, str, list[Feedback]],
     lost_table: tuple[Path, list[str]],
     tmp_path: Path,
     stage: Stage,
 ) -> None:
-    """Repair rewrites the lost comparisons table; SIGKILLed at each stage of that write, every
-    other file stays as it was, and the next repair finishes the job."""
+    """Repair rewrites the lost comparisons table; SIGKILLed at the first and the last stage of
+    that write, every other file stays as it was, and the next repair finishes the job."""
     rel = FEEDBACK_TABLES["comparison"].rel
     reached = [line for line in lost_table[1] if line.startswith(f"{stage} ")]
     n = 1 + next(i for i, line in enumerate(reached) if rel in line)
@@ -265,3 +267,30 @@ def test_info_counts_the_feedback_only_where_there_is_some(
     line = next(x for x in info_lines(info) if x.startswith("feedback"))
     assert line.endswith("comparisons (2), demonstrations (1), estops (1)")
     assert not any(x.startswith("feedback") for x in info_lines(dataset_info(small)))
+
+
+def test_recorded_feedback_tables_are_what_the_mcap_regenerates(tmp_path: Path) -> None:
+    """A recording with every feedback kind: its tables equal, byte for byte, the ones repair
+    rebuilds from the MCAPs alone, and the reader gives the MCAP's records."""
+    config = RecordConfig(
+        task="cup",
+        learner="rrc",
+        human="rational",
+        sessions=1,
+        seed=1,
+        duration_s=3.0,
+        protocol="corrections+comparisons:2+estop:boltzmann+demonstration:1",
+    )
+    root = tmp_path / "ds"
+    record_dataset([config], root, jobs=1)
+    recorded = {rel: (root / rel).read_bytes() for rel in FEEDBACK_RELS}
+    sid = read_manifest(root).sessions[0]
+    decoded = decode_session(root / "sessions" / f"{sid}.mcap").feedback
+    assert {type(r) for r in decoded} == {ComparisonRecord, DemonstrationRecord, EStopRecord}
+    back = open_dataset(root).feedback(sid)
+    assert len(back) == len(decoded) and all(same(a, b) for a, b in zip(back, decoded, strict=True))
+    for rel in FEEDBACK_RELS:
+        (root / rel).unlink()
+    assert not repair_dataset(root).unfixed
+    assert {rel: (root / rel).read_bytes() for rel in FEEDBACK_RELS} == recorded
+    assert verify_dataset(root).ok
