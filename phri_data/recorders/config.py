@@ -143,11 +143,13 @@ class RecordConfig:
         teacher = tuple(sorted(self.teacher_params.items()))
         profile = self.profile or simulation_profile(task)
         arm = self.arm or simulation_arm(task)
+        ids = [
+            session_id(self.task, self.learner, self.human, self.seed, i, self.protocol)
+            for i in range(self.sessions)
+        ]
         return [
             SessionConfig(
-                session_id=episode_id(
-                    session_id(self.task, self.learner, self.human, self.seed, i), e, self.episodes
-                ),
+                session_id=episode_id(ids[i], e, self.episodes),
                 index=i,
                 task=self.task,
                 learner=self.learner,
@@ -159,11 +161,7 @@ class RecordConfig:
                 learner_params=tuple(sorted(self.learner_params.items())),
                 profile=profile,
                 arm=arm,
-                campaign_id=(
-                    session_id(self.task, self.learner, self.human, self.seed, i)
-                    if self.episodes > 1
-                    else ""
-                ),
+                campaign_id=ids[i] if self.episodes > 1 else "",
                 episode=e,
                 protocol=self.protocol,
                 teacher_params=teacher,
@@ -225,8 +223,15 @@ def simulated_participant(config: SessionConfig) -> str:
     return f"{name}-s{config.seed}-p{config.index:04d}"
 
 
-def session_id(task: str, learner: str, human: str, seed: int, index: int) -> str:
-    """Stable, file-name-safe session id, e.g. ``cup-map-rational-s0-0003``."""
+def session_id(
+    task: str, learner: str, human: str, seed: int, index: int, protocol: str = DEFAULT_PROTOCOL
+) -> str:
+    """Stable, file-name-safe session id, e.g. ``cup-map-rational-s0-0003``; a session under
+    another protocol than the default has its canonical spec after the learner, ``+`` written
+    ``_`` and ``:`` dropped, e.g. ``cup-rrc-corrections_comparisons3-rational-s0-0003`` (so the
+    protocols of one learner can share a dataset)."""
+    if protocol != DEFAULT_PROTOCOL:
+        learner = f"{learner}-{protocol.replace('+', '_').replace(':', '')}"
     return f"{task}-{learner}-{human}-s{seed}-{index:04d}"
 
 

@@ -251,3 +251,21 @@ def test_closed_loop_evaluation_takes_a_protocol() -> None:
     assert stopped.metrics["efficiency_cost"] < 0.8 * free.metrics["efficiency_cost"]
     with pytest.raises(ConfigError, match="--protocol 'sometimes'"):
         closed_loop_learner(config, "none", protocol="sometimes")
+
+
+def test_protocols_of_one_learner_share_a_dataset(tmp_path: Path) -> None:
+    import pyarrow.parquet as pq
+
+    from phri_data.api import record
+
+    plans = [
+        RecordConfig(task="cup", learner="none", human="rational", duration_s=1.0, protocol=p)
+        for p in ("corrections", "comparisons:2")
+    ]
+    result = record(plans, tmp_path / "ds")
+    assert result.session_ids == [
+        "cup-none-rational-s0-0000",  # the default protocol keeps its id
+        "cup-none-comparisons2-rational-s0-0000",
+    ]
+    table = pq.read_table(tmp_path / "ds" / "tables" / "comparisons.parquet")
+    assert table.column("session_id").to_pylist() == [result.session_ids[1]] * 2
