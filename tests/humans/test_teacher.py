@@ -59,12 +59,12 @@ def test_response_times_are_positive_bounded_and_longer_for_harder_pairs() -> No
 
 
 def test_the_same_seed_gives_the_same_answers() -> None:
-    first = [_teacher(7).compare((1.0, 0.0), (0.0, 0.5)) for _ in range(3)]
-    a, b = _teacher(7), _teacher(7)
-    assert [a.compare((1.0, 0.0), (0.0, 0.5)) for _ in range(5)] == [
-        b.compare((1.0, 0.0), (0.0, 0.5)) for _ in range(5)
-    ]
-    assert len(set(first)) == 1
+    a, b, other = _teacher(7), _teacher(7), _teacher(8)
+    pair = ((1.0, 0.0), (0.0, 0.5))  # P(A) ≈ 0.5: answers vary from draw to draw
+    answers = [a.compare(*pair) for _ in range(20)]
+    assert answers == [b.compare(*pair) for _ in range(20)]
+    assert answers != [other.compare(*pair) for _ in range(20)]
+    assert len({chosen for chosen, _ in answers}) == 2
 
 
 def test_boltzmann_choice_frequencies() -> None:
