@@ -41,7 +41,7 @@ from phri_data.store.feedback_tables import (
     read_feedback_table,
     write_feedback_tables,
 )
-from phri_data.store.manifest import read_manifest
+from phri_data.store.manifest import read_manifest, write_manifest
 from phri_data.store.mcapfile.decode import decode_session
 
 MakeFeedback = Callable[..., list[Feedback]]
@@ -294,3 +294,23 @@ def test_recorded_feedback_tables_are_what_the_mcap_regenerates(tmp_path: Path) 
     assert not repair_dataset(root).unfixed
     assert {rel: (root / rel).read_bytes() for rel in FEEDBACK_RELS} == recorded
     assert verify_dataset(root).ok
+
+
+def test_repair_restores_a_feedback_table_that_was_never_listed(
+    repaired: tuple[Path, str, list[Feedback]], tmp_path: Path
+) -> None:
+    """A dataset whose MCAP holds e-stops but whose manifest lists no e-stop table (a careless
+    copy): verify says so, repair rebuilds and lists it."""
+    root, sid, _ = repaired
+    copy = tmp_path / "ds"
+    shutil.copytree(root, copy)
+    rel = FEEDBACK_TABLES["estop"].rel
+    (copy / rel).unlink()
+    old = read_manifest(copy)
+    files = {r: e.sha256 for r, e in old.files.items() if r != rel}
+    write_manifest(copy, name=old.name, generator=old.generator, sessions=old.sessions, files=files)
+    problems = [str(p) for p in verify_dataset(copy).problems]
+    assert problems == [f"{rel}: session {sid!r}: 1 /human/estop messages, the table is not listed"]
+    assert not repair_dataset(copy).unfixed
+    assert verify_dataset(copy).ok and rel in read_manifest(copy).files
+    assert (copy / rel).read_bytes() == (root / rel).read_bytes()

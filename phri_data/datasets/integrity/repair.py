@@ -49,6 +49,7 @@ from phri_data.datasets.integrity.regenerate import steps_table_of
 from phri_data.datasets.integrity.repair_files import Backup, RepairState
 from phri_data.datasets.integrity.repair_tables import repair_tables
 from phri_data.datasets.integrity.verify import Problem, check_session_mcap
+from phri_data.datasets.integrity.verify_feedback import feedback_message_counts
 from phri_data.datasets.integrity.verify_tables import check_steps
 from phri_data.errors import DatasetError
 from phri_data.faults import Faults, Stage
@@ -147,6 +148,7 @@ def _fix_mcaps(s: RepairState) -> None:
         check = check_session_mcap(path.read_bytes(), rel)
         if check.ok:
             s.complete[sid] = not lost_data(check.metadata)
+            s.feedback_messages[sid] = feedback_message_counts(check.message_counts)
             entry = s.manifest.files.get(rel)
             if entry is not None and sha256_file(path) != entry.sha256:
                 s.changed_mcaps.add(sid)

@@ -131,6 +131,8 @@ class RepairState:
     validated: set[str] = field(default_factory=set)
     """Files repair checked or wrote: their manifest entries are recomputed."""
     decoded: dict[str, DecodedSession] = field(default_factory=dict)
+    feedback_messages: dict[str, dict[str, int]] = field(default_factory=dict)
+    """Session id -> messages per feedback table view name in its intact MCAP."""
 
     def decode(self, sid: str) -> DecodedSession:
         """The session's MCAP decoded (cached)."""

@@ -86,7 +86,7 @@ def repair_tables(s: RepairState) -> None:
     regen = set(s.added) | s.changed_mcaps
     if why:
         regen |= set(s.sessions)
-    regen |= _invalid_sessions(s.sessions, old)
+    regen |= _invalid_sessions(s.sessions, old) | _feedback_out_of_step(s, old)
     if not regen and not why:  # a missing table is written even with no session to fill it
         s.validated |= {rel for name, rel in _TABLES.items() if not _absent_feedback(s, name)}
         return
@@ -203,6 +203,17 @@ def _invalid_sessions(sessions: Sequence[str], old: Mapping[str, Rows | None]) -
         if any(_INVALID in r for name in _FEEDBACK_KIND for r in (old[name] or {}).get(sid, [])):
             out.add(sid)
     return out
+
+
+def _feedback_out_of_step(s: RepairState, old: Mapping[str, Rows | None]) -> set[str]:
+    """Sessions whose intact MCAP holds another number of messages of a feedback topic than the
+    table has rows of the session (e.g. a table lost without a ``dataset.json`` entry)."""
+    return {
+        sid
+        for sid in s.sessions
+        for name, n in s.feedback_messages.get(sid, {}).items()
+        if n != len((old[name] or {}).get(sid, []))
+    }
 
 
 def _ordered(plans: list[dict[str, Any]]) -> bool:
