@@ -55,46 +55,62 @@ RECORD_TYPES: Final[Mapping[str, type[Feedback]]] = MappingProxyType(
 """MCAP topic -> the record type its messages carry."""
 
 
+_SCALAR_HINTS: Final[Mapping[str, type]] = MappingProxyType({"int": int, "str": str})
+"""Scalar field annotations of the records (``from __future__ import annotations``: strings)."""
+
+
 def check_feedback(rec: Feedback, where: str = "") -> None:
     """SchemaError naming the field and value unless ``rec`` is a valid record: array shapes
-    and dtypes (`records.check_arrays`), index >= 0, times >= 0 and in order, a known query
-    kind / e-stop reason, chosen 0 or 1, one waypoint time per waypoint and EE position."""
+    and dtypes (`records.check_arrays`), int / str scalars, index >= 0, times >= 0 and in
+    order, a known query kind / e-stop reason, chosen 0 or 1, as many waypoint times as
+    waypoints and EE positions, phi_a and phi_b of one length."""
     prefix = f"{where}: " if where else ""
-    name = type(rec).__name__
     records.check_arrays(rec, where)
-    problems: list[tuple[str, object]] = []
-    if rec.index < 0:
-        problems.append(("index", rec.index))
-    if isinstance(rec, ComparisonRecord):
+    problems = _scalar_problems(rec)
+    if not problems and rec.index < 0:
+        problems.append(("index", f"= {rec.index} is negative"))
+    if not problems and isinstance(rec, ComparisonRecord):
         problems += _comparison_problems(rec)
-    elif isinstance(rec, DemonstrationRecord):
+    elif not problems and isinstance(rec, DemonstrationRecord):
         if rec.t_start_ns < 0:
-            problems.append(("t_start_ns", rec.t_start_ns))
+            problems.append(("t_start_ns", f"= {rec.t_start_ns} is negative"))
         if rec.t_end_ns < rec.t_start_ns:
-            problems.append(("t_end_ns", rec.t_end_ns))
+            problems.append(("t_end_ns", f"= {rec.t_end_ns} is before t_start_ns"))
         problems += _path_problems(rec.waypoint_t_ns, rec.waypoints_rad, rec.ee_path_world_m, "")
-    else:
+    elif not problems and isinstance(rec, EStopRecord):
         if rec.t_ns < 0:
-            problems.append(("t_ns", rec.t_ns))
+            problems.append(("t_ns", f"= {rec.t_ns} is negative"))
         if rec.reason not in ESTOP_REASONS:
-            problems.append(("reason", rec.reason))
+            problems.append(("reason", f"= {rec.reason!r} is not one of {ESTOP_REASONS}"))
     if problems:
-        field_name, value = problems[0]
-        raise SchemaError(f"{prefix}{name}.{field_name} = {value!r} is out of range")
+        field_name, what = problems[0]
+        raise SchemaError(f"{prefix}{type(rec).__name__}.{field_name} {what}")
 
 
-def _comparison_problems(rec: ComparisonRecord) -> list[tuple[str, object]]:
-    out: list[tuple[str, object]] = []
+def _scalar_problems(rec: Feedback) -> list[tuple[str, str]]:
+    """Scalar fields of another type than their annotation (bool is not an int here)."""
+    out = []
+    for f in dataclasses.fields(rec):
+        v, hint = getattr(rec, f.name), _SCALAR_HINTS.get(f.type if isinstance(f.type, str) else "")
+        if hint is int and (isinstance(v, bool) or not isinstance(v, int | np.integer)):
+            out.append((f.name, f"= {v!r} is not an int"))
+        elif hint is str and not isinstance(v, str):
+            out.append((f.name, f"= {v!r} is not a str"))
+    return out
+
+
+def _comparison_problems(rec: ComparisonRecord) -> list[tuple[str, str]]:
+    out: list[tuple[str, str]] = []
     if rec.t_ns < 0:
-        out.append(("t_ns", rec.t_ns))
+        out.append(("t_ns", f"= {rec.t_ns} is negative"))
     if rec.response_time_ns <= 0:
-        out.append(("response_time_ns", rec.response_time_ns))
+        out.append(("response_time_ns", f"= {rec.response_time_ns} is not positive"))
     if rec.query not in QUERY_KINDS:
-        out.append(("query", rec.query))
+        out.append(("query", f"= {rec.query!r} is not one of {QUERY_KINDS}"))
     if rec.chosen not in (0, 1):
-        out.append(("chosen", rec.chosen))
+        out.append(("chosen", f"= {rec.chosen!r} is not 0 (path A) or 1 (path B)"))
     if rec.phi_a.shape != rec.phi_b.shape:
-        out.append(("phi_b", f"shape {rec.phi_b.shape} (phi_a: {rec.phi_a.shape})"))
+        out.append(("phi_b", f"has shape {rec.phi_b.shape}, phi_a {rec.phi_a.shape}"))
     out += _path_problems(rec.waypoint_t_a_ns, rec.waypoints_a_rad, rec.ee_path_a_world_m, "_a")
     out += _path_problems(rec.waypoint_t_b_ns, rec.waypoints_b_rad, rec.ee_path_b_world_m, "_b")
     return out
@@ -102,13 +118,13 @@ def _comparison_problems(rec: ComparisonRecord) -> list[tuple[str, object]]:
 
 def _path_problems(
     t_ns: records.I64, waypoints: records.F64, ee_path: records.F64, suffix: str
-) -> list[tuple[str, object]]:
+) -> list[tuple[str, str]]:
     w = len(t_ns)
-    out: list[tuple[str, object]] = []
+    out: list[tuple[str, str]] = []
     if len(waypoints) != w:
-        out.append((f"waypoints{suffix}_rad", f"{len(waypoints)} rows for {w} waypoint times"))
+        out.append((f"waypoints{suffix}_rad", f"has {len(waypoints)} rows for {w} waypoint times"))
     if len(ee_path) != w:
-        out.append((f"ee_path{suffix}_world_m", f"{len(ee_path)} rows for {w} waypoint times"))
+        out.append((f"ee_path{suffix}_world_m", f"has {len(ee_path)} rows for {w} waypoint times"))
     return out
 
 

@@ -75,6 +75,8 @@ def test_payload_is_sorted_compact_json_in_a_string(make_feedback: MakeFeedback)
     [
         ({"query": "guess"}, "ComparisonRecord.query = 'guess'"),
         ({"chosen": 2}, "ComparisonRecord.chosen = 2"),
+        ({"chosen": True}, "ComparisonRecord.chosen = True is not an int"),
+        ({"index": -1}, "ComparisonRecord.index = -1 is negative"),
         ({"response_time_ns": 0}, "ComparisonRecord.response_time_ns = 0"),
         ({"phi_b": np.zeros(3)}, "ComparisonRecord.phi_b"),
         ({"waypoint_t_a_ns": np.zeros(2, np.int64)}, "ComparisonRecord.waypoints_a_rad"),
