@@ -9,7 +9,8 @@ A protocol is named by a short spec, parts joined by ``+`` (`parse_protocol`):
   (its time + response time);
 * ``estop`` or ``estop:keep-out`` — the person presses the e-stop
   `TeacherParams.estop_reaction_s` after the end effector, checked at every interaction sample
-  (10 Hz), enters the task's keep-out zone (`phri_data.tasks.zones`); ``estop:boltzmann`` —
+  (10 Hz), enters the task's keep-out zone (`phri_data.tasks.zones`: a region of space, or
+  for the cup task a tilt past which the cup spills); ``estop:boltzmann`` —
   at t = 0 they choose the stopping time from the initial plan by `FeedbackTeacher.choose_stop`
   over its waypoint times (grounding: the plan up to the waypoint, then staying there; the
   last waypoint is "no stop"), and press at that time. After a stop the robot holds its
@@ -131,8 +132,10 @@ class SessionFeedback:
             return
         t = obs.t_s
         if self._zone is not None:
-            if self._entered_s is None and bool(self._zone.contains(obs.ee_pos_world_m)):
-                self._entered_s = t
+            if self._entered_s is None:
+                rot = self.setup.kinematics.ee_pose(obs.q_rad)[1]
+                if self._zone.entered(obs.ee_pos_world_m, rot):
+                    self._entered_s = t
             due = self._entered_s is not None and (
                 t >= self._entered_s + self.setup.teacher.params.estop_reaction_s - 1e-9
             )

@@ -6,10 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from phri_data.errors import HumanModelError
 from phri_data.humans.teacher import FeedbackTeacher, TeacherParams, logistic, teacher_params
-from phri_data.tasks.zones import HUMAN_ZONE, BoxZone, keepout_zone
+from phri_data.tasks.zones import HUMAN_ZONE, BoxZone, TiltZone, keepout_zone
 
 THETA = np.array([1.0, 2.0])
 
@@ -93,7 +94,14 @@ def test_keepout_zones() -> None:
     assert laptop is not None
     assert laptop.contains(np.array([-0.79, -0.1, 0.3]))  # over the laptop
     assert not laptop.contains(np.array([-0.79, 0.5, 0.3]))
-    assert keepout_zone("cup") is HUMAN_ZONE
+    cup = keepout_zone("cup")
+    assert isinstance(cup, TiltZone)
+    upright = np.eye(3)[:, [2, 1, 0]] * np.array([1.0, 1.0, -1.0])  # x-axis along world z
+    tilted = Rotation.from_euler("y", 30.0, degrees=True).as_matrix() @ upright
+    here = np.zeros(3)
+    assert not cup.entered(here, upright) and cup.entered(here, tilted)
+    assert cup.tilt_rad(tilted) == pytest.approx(np.deg2rad(30.0))
+    assert keepout_zone("human") is HUMAN_ZONE
     box = keepout_zone("table")
     assert isinstance(box, BoxZone)
     inside = box.contains(np.array([[-0.6, -0.25, 0.4], [-0.6, -0.25, 0.1]]))

@@ -269,3 +269,21 @@ def test_protocols_of_one_learner_share_a_dataset(tmp_path: Path) -> None:
     ]
     table = pq.read_table(tmp_path / "ds" / "tables" / "comparisons.parquet")
     assert table.column("session_id").to_pylist() == [result.session_ids[1]] * 2
+
+
+def test_the_cup_is_stopped_when_it_tilts_past_spilling_and_not_on_the_optimal_path() -> None:
+    from phri_data.planning.interpolation import WaypointInterpolator
+    from phri_data.tasks.zones import TiltZone
+
+    run = run_session(_config("cup", "estop", 6.0), None)
+    zone = keepout_zone("cup")
+    assert isinstance(zone, TiltZone)
+    kin = run.setup.kinematics
+    (stop,) = run.feedback
+    assert isinstance(stop, EStopRecord) and stop.reason == "keep-out"
+    assert zone.tilt_rad(kin.ee_pose(stop.q_rad)[1]) > zone.max_tilt_rad  # θ0 plan: up to 54°
+    optimal = run.setup.optimal
+    t = np.arange(0.0, optimal.t_s[-1], 0.05)
+    q, _ = WaypointInterpolator(optimal.waypoints_rad, optimal.t_s)(t)
+    tilts = [zone.tilt_rad(rot) for rot in kin.ee_poses(q)[1]]
+    assert max(tilts) < zone.max_tilt_rad - np.deg2rad(5.0)  # θ*'s plan: at most ≈ 9°
