@@ -1,9 +1,10 @@
 """MCAP record plumbing below `SessionMcapWriter`: the file preamble, record templates, the
 pending chunk and the summary section.
 
-`file_preamble` serialises everything before the first chunk (magic, Header, every Schema and
-Channel of `TOPICS`, Metadata "session", Attachment "config.json"). `RecordTemplate` is the
-Message record of one fixed-layout channel, patched column-wise. `PendingChunk` collects
+`file_preamble` serialises everything before the first chunk (magic, Header, every Schema, the
+Channels of the `TOPICS` it is given ids of, Metadata "session", Attachment "config.json").
+`RecordTemplate` is the Message record of one fixed-layout channel, patched column-wise.
+`PendingChunk` collects
 already-serialised Message records (as byte pieces) with their MessageIndex entries and time
 range; `encode` turns them into a zstd Chunk record followed by its MessageIndex records.
 `summary_section` builds everything after DataEnd: Schemas, Channels, Statistics,
@@ -68,8 +69,9 @@ class Preamble:
 def file_preamble(
     channel_ids: Mapping[str, int], metadata: Mapping[str, str], config_json: bytes, library: str
 ) -> Preamble:
-    """Magic, Header (profile ros2), Schemas, Channels (outside chunks, so a truncated file
-    still describes its channels), Metadata "session" and Attachment "config.json"."""
+    """Magic, Header (profile ros2), Schemas, the Channels of the topics in ``channel_ids``
+    (outside chunks, so a truncated file still describes its channels; the writer adds the
+    deferred ones later), Metadata "session" and Attachment "config.json"."""
     schemas = [
         Schema(id=i + 1, name=n, encoding="ros2msg", data=SCHEMAS[n].encode())
         for i, n in enumerate(schema_names())
