@@ -4,9 +4,9 @@ pending chunk and the summary section.
 `file_preamble` serialises everything before the first chunk (magic, Header, every Schema, the
 Channels of the `TOPICS` it is given ids of, Metadata "session", Attachment "config.json").
 `RecordTemplate` is the Message record of one fixed-layout channel, patched column-wise.
-`PendingChunk` collects
-already-serialised Message records (as byte pieces) with their MessageIndex entries and time
-range; `encode` turns them into a zstd Chunk record followed by its MessageIndex records.
+`PendingChunk` collects already-serialised Message records (as byte pieces) with their
+MessageIndex entries and time range; `encode` turns them into a zstd Chunk record followed by
+its MessageIndex records.
 `summary_section` builds everything after DataEnd: Schemas, Channels, Statistics,
 ChunkIndexes, AttachmentIndexes, MetadataIndexes, SummaryOffsets, Footer (with its CRC) and the
 closing magic (MCAP spec v0).
