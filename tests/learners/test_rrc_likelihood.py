@@ -74,11 +74,14 @@ def test_large_costs_stay_finite() -> None:
     assert np.all(np.isfinite(got[1:]))
 
 
-def test_equal_effort_torques_keep_the_norm_and_spread_directions() -> None:
+def test_scaled_pushes_span_the_other_way_to_just_short_of_the_observed() -> None:
     tau = np.array([3.0, -4.0, 0.0, 0.0, 0.0, 0.0, 12.0])
-    torques = grounding.equal_effort_torques(tau, 400, np.random.default_rng(0))
-    np.testing.assert_allclose(np.linalg.norm(torques, axis=1), 13.0, rtol=1e-12)
-    assert np.linalg.norm(torques.mean(axis=0)) < 0.2 * 13.0  # centred on no push
+    pushes = grounding.scaled_pushes(tau, 8)
+    assert pushes.shape == (8, 7)
+    np.testing.assert_allclose(pushes[0], -tau)  # the other way, same effort
+    np.testing.assert_allclose(pushes[4], 0.0)  # no push
+    np.testing.assert_allclose(pushes[-1], 0.75 * tau)  # the observed push itself is not there
+    assert np.all(np.linalg.norm(pushes, axis=1) <= 13.0 + 1e-12)
 
 
 def _path_features(xi: np.ndarray) -> np.ndarray:

@@ -5,12 +5,15 @@ Each grounding ψ maps a choice to a trajectory (W, 7) rad whose features (cost 
 kinds; it is approximated by samples (the paper's own suggestion, Sec. 3), drawn from the
 learner's generator so that a seed fixes them:
 
-* correction: the observed push u_H (7,) N·m and N pushes of the same magnitude ‖u_H‖ in
-  uniformly random directions, each deforming the same plan by the learner profile's rule
-  (``context.deform``, Bajcsy et al., CoRL 2017). Equal effort makes the effort term
-  λ‖ξ_H − ξ_R‖² of Bajcsy et al.'s observation model the same for every c, so it cancels; and
-  a set centred on no correction, not on the observed one, is what makes the observed
-  direction informative (a set symmetric about the observed push would cancel it).
+* correction: the correction's net push u_H (7,) N·m (the sum of its samples' torques) and N
+  pushes s · u_H, s evenly spaced in [−1, 1): the person could have pushed less far, not at
+  all, or the other way, with at most the effort they spent; each deforms the plan in force
+  at the correction's start by the learner profile's rule (``context.deform``, Bajcsy et al.,
+  CoRL 2017). A slice of the paper's C = Q − Q along the observed direction: pushes of the
+  same joint-torque norm in other directions are not what a person pushing at the end
+  effector could have done with that effort (the joint-torque norm is not their effort), and
+  with them the observed push, rarely the steepest descent in joint space, argued for θ ≈ 0
+  in simulated study sessions. No randomness.
 * demonstration: the demonstrated path and N deformations of it, each a push of
   ``step_rad`` in a random joint direction at a random waypoint, shaped by the deformation
   vector H over n waypoints (`phri_data.planning.deformation`, μ = 1 rad per unit push); the
@@ -34,13 +37,11 @@ from phri_data.planning.trajectory import Trajectory
 Features = Callable[[Array], Array]
 
 
-def equal_effort_torques(tau_Nm: Array, n: int, rng: np.random.Generator) -> Array:
-    """(n, 7) N·m: torques of norm ‖tau_Nm‖ in directions uniform on the sphere."""
-    directions = rng.standard_normal((n, len(tau_Nm)))
-    norms = np.linalg.norm(directions, axis=1, keepdims=True)
-    return np.asarray(
-        float(np.linalg.norm(tau_Nm)) * directions / np.maximum(norms, 1e-300), dtype=np.float64
-    )
+def scaled_pushes(tau_Nm: Array, n: int) -> Array:
+    """(n, 7) N·m: s · tau_Nm for s in linspace(−1, 1, n + 1) without s = 1 (the observed):
+    pushing the other way, not at all (n even) or less far along the observed direction."""
+    scales = np.linspace(-1.0, 1.0, n + 1)[:-1]
+    return np.asarray(np.outer(scales, tau_Nm), dtype=np.float64)
 
 
 def correction_choices(
@@ -50,16 +51,14 @@ def correction_choices(
     mu: float,
     n_deform: int,
     n_samples: int,
-    rng: np.random.Generator,
 ) -> tuple[Trajectory, Array] | None:
-    """(ξ_H of the observed push, Φ (1 + N, F) with the observed choice in row 0) of one
-    interacting sample, or None when the profile makes no update at it (the alternatives are
-    drawn only then, so a no-update sample consumes no randomness)."""
+    """(ξ_H of the push obs.tau_human_Nm at obs, Φ (1 + N, F) with the observed choice in row
+    0 and the `scaled_pushes` after it), or None when the profile makes no update at obs."""
     observed = context.deform(plan, obs, mu, n_deform)
     if observed is None:
         return None
     rows = [context.features(observed[1].waypoints_rad)]
-    for tau in equal_effort_torques(obs.tau_human_Nm, n_samples, rng):
+    for tau in scaled_pushes(np.asarray(obs.tau_human_Nm, dtype=np.float64), n_samples):
         alternative = context.deform(plan, replace(obs, tau_human_Nm=tau), mu, n_deform)
         if alternative is not None:
             rows.append(context.features(alternative[1].waypoints_rad))
@@ -81,11 +80,13 @@ def demonstration_choices(
     n_points = path.shape[0]
     if n_points >= 3:
         for _ in range(n_samples):
-            push = equal_effort_torques(np.full(path.shape[1], step_rad / 7**0.5), 1, rng)[0]
-            start = int(rng.integers(1, n_points - 1))
-            rows.append(
-                features(path + deformation_displacement(n_points, push, start, 1.0, n_deform))
+            direction = rng.standard_normal(path.shape[1])
+            push = np.asarray(
+                direction * (step_rad / max(float(np.linalg.norm(direction)), 1e-300))
             )
+            start = int(rng.integers(1, n_points - 1))
+            moved = deformation_displacement(n_points, push, start, 1.0, n_deform)
+            rows.append(features(path + moved))
     return np.asarray(np.stack(rows), dtype=np.float64)
 
 

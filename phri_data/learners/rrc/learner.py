@@ -6,9 +6,10 @@ plans under its mean: the cost is linear in θ, so that plan is the belief-optim
 QMDP argument). When the mean moved by more than ``replan_tol`` of a weight's range, it replans
 from the feedback's (t, q), warm-started.
 
-* corrections: an interacting sample's push, against its equal-effort alternatives, deforms the
-  plan in force; a correction is the run of interacting samples, and its end (the first sample
-  not interacting) updates the belief once with the product of its samples' likelihoods;
+* corrections: a correction is the run of interacting samples; its end (the first sample not
+  interacting, or the next feedback record) makes one choice of its net push (the sum of its
+  samples' torques, applied at its first sample to the plan in force there, which does not
+  change during the correction) against that push scaled by s ∈ [−1, 1);
 * comparisons: the record's phi_a / phi_b and chosen (`ComparisonRecord`);
 * demonstrations: the guided path against deformations of it (`DemonstrationRecord`);
 * e-stops: the logged stop time against the grid's (`EStopRecord`), on the executed samples
@@ -16,12 +17,14 @@ from the feedback's (t, q), warm-started.
 
 Queries (`propose_comparison`): whole-task plans from the start under grid weights, the belief's
 most probable one and n_candidates − 1 drawn from it; the pair by ``query`` (`query`).
-Randomness (the alternatives of C, the candidates) comes from the generator given to `reset`
-and to `propose_comparison`. Settings and their sources: `phri_data.learners.rrc.settings`.
+Randomness (a demonstration's alternatives, the query candidates) comes from the generator
+given to `reset` and to `propose_comparison`. Settings and their sources:
+`phri_data.learners.rrc.settings`.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -113,7 +116,7 @@ class RRCLearner:
         self._context: LearnerContext | None = None
         self._plan: Trajectory | None = None
         self._rng = np.random.default_rng(0)
-        self._pending: list[Array] = []
+        self._open: Observation | None = None
         self._executed: list[tuple[float, Array]] = []
         self._grid_t_s = np.zeros(0)
         self._candidates = CandidatePlans()
@@ -142,7 +145,7 @@ class RRCLearner:
         self.plan_version_ = 1
         self.deformed_ = None
         self.last_query_ = None
-        self._pending = []
+        self._open = None
         self._executed = [(0.0, self._plan.waypoints_rad[0].copy())]
         self._grid_t_s = self._plan.t_s.copy()
         self._candidates = CandidatePlans()
@@ -154,24 +157,14 @@ class RRCLearner:
         if not obs.interacting:
             self._end_correction(obs.t_s, obs.q_rad)
             return
-        step = context.mu_rad_per_nm if self.settings["mu"] is None else self.settings["mu"]
-        choices = grounding.correction_choices(
-            context,
-            plan,
-            obs,
-            step,
-            self.settings["n_deform"],
-            self.settings["n_samples"],
-            self._rng,
-        )
-        if choices is None:
-            return
-        self.deformed_, phi = choices
-        if not np.all(np.isfinite(phi)):
-            raise LearnerError(
-                f"{self.name}: features of the correction at t = {obs.t_s} s are not finite"
-            )
-        self._pending.append(phi)
+        if self._open is None:
+            self._open = obs
+        else:
+            push = self._open.tau_human_Nm + np.asarray(obs.tau_human_Nm, dtype=np.float64)
+            self._open = replace(self._open, tau_human_Nm=push)
+        deformed = context.deform(plan, self._open, self._mu(context), self.settings["n_deform"])
+        if deformed is not None:
+            self.deformed_ = deformed[1]
 
     def observe_feedback(self, feedback: Feedback) -> None:
         """Update on one comparison, demonstration or e-stop (module doc), after closing a
@@ -261,20 +254,35 @@ class RRCLearner:
         }
 
     def _end_correction(self, t_s: float, q_rad: Array) -> None:
-        """Close an open correction: one update with the product of its samples' likelihoods."""
-        if not self._pending:
+        """Close an open correction: one choice, its net push (the sum of its samples'
+        torques) at its first sample, against equal-effort alternatives."""
+        if self._open is None:
             return
-        support = self._require_belief().support
-        beta = self.beta_correction_ if self.beta_correction_ is not None else 1.0
-        log_lik = sum(
-            (
-                likelihood.correction_log_likelihood(support, phi[0], phi[1:], beta)
-                for phi in self._pending
-            ),
-            start=np.zeros(len(support)),
+        context, plan = self._require()
+        net, self._open = self._open, None
+        choices = grounding.correction_choices(
+            context,
+            plan,
+            net,
+            self._mu(context),
+            self.settings["n_deform"],
+            self.settings["n_samples"],
         )
-        self._pending = []
+        if choices is None:
+            return
+        self.deformed_, phi = choices
+        if not np.all(np.isfinite(phi)):
+            raise LearnerError(
+                f"{self.name}: features of the correction from t = {net.t_s} s are not finite"
+            )
+        beta = self.beta_correction_ if self.beta_correction_ is not None else 1.0
+        support = self._require_belief().support
+        log_lik = likelihood.correction_log_likelihood(support, phi[0], phi[1:], beta)
         self._update(log_lik, "correction", t_s, q_rad)
+
+    def _mu(self, context: LearnerContext) -> float:
+        """The deformation step μ in use: the setting, else the profile's."""
+        return float(context.mu_rad_per_nm if self.settings["mu"] is None else self.settings["mu"])
 
     def _estop_log_likelihood(self, t_stop_s: float, q_stop: Array, beta: float) -> Array:
         context, plan = self._require()

@@ -12,8 +12,8 @@ Every function takes the features Φ (·, F) of the grounded choices (`grounding
 * comparison: C = {A, B}, the shown pair; exactly the Bradley–Terry softmax of APReL's
   ``SoftmaxUser`` on a ``PreferenceQuery`` (Bıyık, Talati & Sadigh, "APReL: a library for
   active preference-based reward learning algorithms", HRI 2022; Sadigh et al., RSS 2017);
-* correction: C = the observed deformed plan plus deformations of the same plan by torques of
-  the observed magnitude (Jeon et al., Table 1, "corrections": ψ(Δq) = ξ_R + μ A⁻¹ Δq);
+* correction: C = the plan deformed by the observed push and by the same push scaled by
+  s ∈ [−1, 1) (Jeon et al., Table 1, "corrections": ψ(Δq) = ξ_R + μ A⁻¹ Δq, along Δq's line);
 * demonstration: C ≈ the demonstration plus deformations of it (Jeon et al., Table 1,
   "demonstrations", with C the trajectories near the demonstration: local optimality, Levine &
   Koltun, ICML 2012);

@@ -10,14 +10,16 @@
 * ``beta_correction`` = None: qmdp's per-feature β_i = 12 α_i / θ_max,i² (24 cup/table, 12
   laptop/human; `phri_data.learners.qmdp`), the rationality at which one correction moves a
   belief of a uniform one's spread by map's step (Bajcsy et al., CoRL 2017): to first order in
-  ΔΦ the equal-effort correction likelihood is qmdp's Laplace form (the alternatives' mean
-  push is ≈ 0). A float: one β for every feature.
+  ΔΦ the correction likelihood is qmdp's Laplace form (the alternatives' mean scale s is ≈ 0).
+  A float: one β for every feature.
 
 The teacher (`phri_data.humans.teacher`) answers with the same three β = 1 by default.
 
-Sample sizes: ``n_samples`` = 16 alternatives per correction sample and per demonstration (C is
-17 choices; on the linear toy of tests/learners/test_rrc_learner.py the posterior-mean move of
-one correction varies over seeds by about 6 % of its size at 16, 11 % at 4, 3 % at 64);
+Sample sizes: ``n_samples`` = 64 alternatives per correction (scales s of its push) and per
+demonstration; one choice set per correction, so 65 feature evaluations (~20 ms). A finite C
+bounds the evidence of one choice by log |C|; on three simulated sessions per study task
+(cup, table, laptop, seeds 0-2) the final θ̂ at 64 is within 0.11 θ_max of that at 256, at
+16 up to 0.73 θ_max off (table, seed 1);
 ``n_candidates`` = 6 comparison candidates (plans under grid weights, cached: at most one plan
 per grid point); ``demo_step_rad`` = 0.1 rad, the push that shapes a demonstration's
 alternative: the teacher's ``demo_deform_rad``, about two 100 ms samples of a 25 N·m
@@ -45,7 +47,7 @@ from phri_data.learners.settings import check_int_range, is_number
 DEFAULT_BETA_COMPARISON: Final = 1.0
 DEFAULT_BETA_DEMONSTRATION: Final = 1.0
 DEFAULT_BETA_ESTOP: Final = 1.0
-DEFAULT_N_SAMPLES: Final = 16
+DEFAULT_N_SAMPLES: Final = 64
 DEFAULT_N_CANDIDATES: Final = 6
 DEFAULT_DEMO_STEP_RAD: Final = 0.1
 MAX_N_SAMPLES: Final = 10_000
