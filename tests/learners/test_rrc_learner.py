@@ -5,6 +5,7 @@ of two joints, a straight-line planner) keeps these fast; the contract tests run
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -259,3 +260,55 @@ def test_feedback_closes_an_open_correction_and_its_plan_is_not_a_deformation() 
     rrc.observe_feedback(comparison(np.array([1.0, 0.0, 3.0]), np.array([1.0, 3.0, 0.0]), 0))
     assert rrc.n_updates_["correction"] == 1 and rrc.n_updates_["comparison"] == 1
     assert rrc.deformed_ is None and rrc.plan_version_ >= 2
+
+
+def run_every_kind(seed: int) -> RRCLearner:
+    """A correction, a demonstration, a comparison the learner proposed, and an e-stop."""
+    context = toy_context(quadratic_features)
+    rrc = RRCLearner(n_samples=8)
+    rrc.reset(context, np.random.default_rng(seed))
+    tau = np.zeros(7)
+    tau[1] = -25.0
+    for t_s, interacting in ((2.05, True), (2.15, True), (2.25, False)):
+        rrc.observe(push_at(context, t_s, tau, interacting))
+    path = np.tile(np.array([0.5, 0.2, 0, 0, 0, 0, 0]), (11, 1))
+    rrc.observe_feedback(
+        DemonstrationRecord(
+            0,
+            3 * 10**9,
+            4 * 10**9,
+            path,
+            TIMES.astype(np.int64) * 10**8,
+            np.zeros((11, 3)),
+            quadratic_features(path),
+        )
+    )
+    a, b, _ = rrc.propose_comparison(5.0, np.random.default_rng(seed + 1))
+    phi_a, phi_b = quadratic_features(a.waypoints_rad), quadratic_features(b.waypoints_rad)
+    rrc.observe_feedback(comparison(phi_a, phi_b, 0))
+    rrc.observe_feedback(EStopRecord(0, 6 * 10**9, "boltzmann", np.full(7, 0.5), np.zeros(3)))
+    return rrc
+
+
+def test_same_seed_same_posterior_over_every_kind() -> None:
+    first, second = run_every_kind(3), run_every_kind(3)
+    assert first.belief_ is not None and second.belief_ is not None
+    np.testing.assert_array_equal(first.belief_.probabilities, second.belief_.probabilities)
+    np.testing.assert_array_equal(first.plan().waypoints_rad, second.plan().waypoints_rad)
+    assert first.n_updates_ == {"correction": 1, "comparison": 1, "demonstration": 1, "estop": 1}
+    assert np.all(np.isfinite(first.belief_.probabilities))
+    json.dumps(first.state_dict(), allow_nan=False)
+
+
+def test_a_later_episode_keeps_the_belief() -> None:
+    learner = run_every_kind(0)
+    assert learner.belief_ is not None
+    kept, theta = learner.belief_.probabilities.copy(), np.array(learner.theta_)
+    context = toy_context(quadratic_features)
+    learner.reset(dataclasses.replace(context, episode=1), np.random.default_rng(9))
+    np.testing.assert_array_equal(learner.belief_.probabilities, kept)
+    np.testing.assert_allclose(learner.theta_, theta)
+    assert learner.n_updates_["estop"] == 1 and learner.plan_version_ == 1
+    learner.reset(context, np.random.default_rng(9))  # episode 0 forgets
+    np.testing.assert_array_equal(learner.theta_, context.theta0)
+    assert learner.n_updates_["estop"] == 0
