@@ -176,7 +176,7 @@ class RRCLearner:
         t_s = feedback_time_ns(feedback) / NS_PER_S
         kind = feedback_kind(feedback)
         beta = float(self.settings[f"beta_{kind}"])
-        q: Array | None = last_q
+        q = last_q
         if isinstance(feedback, ComparisonRecord):
             n_features = len(context.feature_names)
             if feedback.phi_a.shape != (n_features,) or feedback.phi_b.shape != (n_features,):
@@ -238,9 +238,7 @@ class RRCLearner:
         return {
             "name": self.name,
             **self.settings,
-            "mu": self._context.mu_rad_per_nm
-            if self.settings["mu"] is None and self._context
-            else self.settings["mu"],
+            "mu": self.settings["mu"] if self._context is None else self._mu(self._context),
             "beta_correction_per_feature": _as_list(self.beta_correction_),
             "theta": _as_list(self.theta_),
             "theta_planned": _as_list(self.theta_planned_),
@@ -255,7 +253,7 @@ class RRCLearner:
 
     def _end_correction(self, t_s: float, q_rad: Array) -> None:
         """Close an open correction: one choice, its net push (the sum of its samples'
-        torques) at its first sample, against equal-effort alternatives."""
+        torques) at its first sample, against that push scaled by s ∈ [−1, 1)."""
         if self._open is None:
             return
         context, plan = self._require()
@@ -294,7 +292,8 @@ class RRCLearner:
         )
         return likelihood.estop_log_likelihood(self._require_belief().support, phi, row, beta)
 
-    def _update(self, log_lik: Array, kind: str, t_s: float, q_rad: Array | None) -> None:
+    def _update(self, log_lik: Array, kind: str, t_s: float, q_rad: Array) -> None:
+        """Bayes update on one feedback; replan from (t_s, q_rad) when the mean moved."""
         context, plan = self._require()
         self.belief_ = self._require_belief().updated(log_lik, self.settings["switch_prob"])
         self.n_updates_[kind] += 1
@@ -303,10 +302,7 @@ class RRCLearner:
         self.theta_ = self.belief_.mean(context.theta0, context.theta_max)
         if not self._moved(context):
             return
-        if q_rad is None:
-            self._plan = context.plan(self.theta_, None, 0.0, plan)
-        else:
-            self._plan = context.plan(self.theta_, q_rad, t_s, plan)
+        self._plan = context.plan(self.theta_, q_rad, t_s, plan)
         self.theta_planned_ = self.theta_.copy()
         self.plan_version_ += 1
 
