@@ -29,6 +29,7 @@ from phri_data.errors import ConfigError
 if TYPE_CHECKING:
     from phri_data.datasets.reader import Dataset
     from phri_data.evaluators.evaluate import EvaluationResult
+    from phri_data.evaluators.feedback_experiment import ExperimentResult
     from phri_data.recorders.config import RecordConfig
     from phri_data.recorders.record import RecordResult
     from phri_data.viz.campaign import CampaignResult
@@ -45,6 +46,7 @@ __all__ = [
     "TABLES",
     "dataframe",
     "evaluate",
+    "feedback_experiment",
     "open_dataset",
     "query",
     "record",
@@ -195,6 +197,42 @@ def evaluate(
         learner_params=learner_params,
         profile=profile,
         twins=None if twins is None else Path(twins),
+    )
+
+
+def feedback_experiment(
+    out: PathLike,
+    *,
+    tasks: Sequence[str] = ("cup",),
+    participants: int = 10,
+    queries: int = 8,
+    max_events: int = 10,
+    seed: int = 0,
+    human: str = "corl2017",
+    jobs: int = 1,
+    executor: str = "process",
+    overwrite: bool = False,
+    progress: ProgressCallback | None = None,
+) -> ExperimentResult:
+    """Regret and θ error against the number of feedback events for every condition of
+    `phri_data.evaluators.feedback_experiment` (corrections, comparisons, e-stops; paired
+    participants), as ``phri experiment``: writes `out`/feedback_curves.parquet,
+    feedback_summary.parquet, report.md, plots/ and experiment.json; ``result.rows`` holds the
+    per-participant curves."""
+    from phri_data.evaluators.feedback_experiment import run_experiment
+
+    return run_experiment(
+        Path(out),
+        tasks=tasks,
+        participants=participants,
+        queries=queries,
+        max_events=max_events,
+        seed=seed,
+        human=human,
+        jobs=jobs,
+        executor=executor,
+        overwrite=overwrite,
+        progress=progress,
     )
 
 

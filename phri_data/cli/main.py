@@ -17,6 +17,7 @@ from phri_data.cli import (
     dataset_cmd,
     demo_cmd,
     evaluate_cmd,
+    experiment_cmd,
     import_cmd,
     list_cmd,
     record_cmd,
@@ -40,6 +41,7 @@ app.command("evaluate", help=evaluate_cmd.HELP)(evaluate_cmd.evaluate)
 app.command("view", help=view_cmd.HELP)(view_cmd.view)
 app.command("import", help=import_cmd.HELP)(import_cmd.import_logs)
 app.command("calibrate", help=calibrate_cmd.HELP)(calibrate_cmd.calibrate)
+app.command("experiment", help=experiment_cmd.HELP)(experiment_cmd.experiment)
 app.add_typer(dataset_cmd.app, name="dataset", help=dataset_cmd.HELP)
 
 

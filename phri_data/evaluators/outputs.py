@@ -59,14 +59,20 @@ def check_out_dir(out_dir: Path, dataset_dir: Path, overwrite: bool) -> None:
         raise EvaluationError(f"--out {out_dir}: lies inside the dataset {dataset_dir}")
     if out in data.parents:
         raise EvaluationError(f"--out {out_dir}: contains the dataset {dataset_dir}")
+    check_fresh_out_dir(out_dir, overwrite, MARKER, "evaluation")
+
+
+def check_fresh_out_dir(out_dir: Path, overwrite: bool, marker: str, what: str) -> None:
+    """Raise EvaluationError unless `out_dir` is new or empty, or (with ``overwrite``) holds a
+    previous `what` (e.g. "evaluation"), marked by its file `marker`."""
     if out_dir.exists() and not out_dir.is_dir():
         raise EvaluationError(f"--out {out_dir}: exists and is not a directory")
     if out_dir.is_dir() and any(out_dir.iterdir()):
         if not overwrite:
             raise EvaluationError(f"--out {out_dir}: directory is not empty (use --overwrite)")
-        if not (out_dir / MARKER).is_file():
+        if not (out_dir / marker).is_file():
             raise EvaluationError(
-                f"--out {out_dir}: not a phri-data evaluation (no {MARKER}); refusing to overwrite"
+                f"--out {out_dir}: not a phri-data {what} (no {marker}); refusing to overwrite"
             )
 
 
@@ -92,8 +98,10 @@ def write_text(out_dir: Path, name: str, text: str) -> str:
     return name
 
 
-def write_marker(out_dir: Path, facts: Mapping[str, Any], files: Sequence[str]) -> str:
-    """Write evaluation.json (facts, the package versions that computed the numbers,
+def write_marker(
+    out_dir: Path, facts: Mapping[str, Any], files: Sequence[str], name: str = MARKER
+) -> str:
+    """Write the marker file `name` (facts, the package versions that computed the numbers,
     `phri_data.provenance`, and the sha256 of `files`) last; returns its name."""
     body = {
         **facts,
@@ -102,4 +110,4 @@ def write_marker(out_dir: Path, facts: Mapping[str, Any], files: Sequence[str]) 
         "files": {rel: sha256_file(out_dir / rel) for rel in sorted(files)},
     }
     text = json.dumps(body, sort_keys=True, indent=2, allow_nan=False) + "\n"
-    return write_text(out_dir, MARKER, text)
+    return write_text(out_dir, name, text)
