@@ -215,13 +215,21 @@ class Dataset:
         the session gave them, ordered by `feedback_time_ns` (ties: comparison, demonstration,
         e-stop)."""
         self.session(session_id)
-        found: list[Feedback] = []
+        return self.feedback_by_session().get(session_id, [])
+
+    def feedback_by_session(self) -> dict[str, list[Feedback]]:
+        """Every session's feedback records (session id -> records in `feedback`'s order),
+        from one read of each feedback table; sessions without feedback are absent."""
+        found: dict[str, list[Feedback]] = {}
         for kind, table in FEEDBACK_TABLES.items():
             if table.rel in self.manifest.files:
-                rows = read_feedback_table(self.file(table.rel), kind, missing_ok=False)
-                found += [rec for sid, rec in rows if sid == session_id]
+                for sid, rec in read_feedback_table(self.file(table.rel), kind, missing_ok=False):
+                    found.setdefault(sid, []).append(rec)
         order = list(FEEDBACK_TABLES)
-        return sorted(found, key=lambda r: (feedback_time_ns(r), order.index(feedback_kind(r))))
+        return {
+            sid: sorted(recs, key=lambda r: (feedback_time_ns(r), order.index(feedback_kind(r))))
+            for sid, recs in found.items()
+        }
 
     def with_configs(self, configs: Mapping[str, str]) -> Dataset:
         """The same dataset with the ``config_json`` of some sessions replaced (session id ->

@@ -264,6 +264,7 @@ def plan_jobs(
     from phri_data.tasks import TASKS
 
     plan, rows = [], []
+    feedback = ds.feedback_by_session() if mode == "replay" else {}
     for sid in session_ids:
         entry = ds.session(sid)
         row = entry.row or {}
@@ -299,6 +300,7 @@ def plan_jobs(
                         condition=str(row.get("learner") or ""),
                         campaign_id=str(row.get("campaign_id") or ""),
                         episode=int(row.get("episode") or 0),
+                        feedback=tuple(feedback.get(sid, ())),
                     )
                 )
     return plan, rows

@@ -35,6 +35,7 @@ if TYPE_CHECKING:
     from phri_data.learners import Learner
     from phri_data.learners.base import LearnerContext, Observation
     from phri_data.learners.profiles import SessionLog
+    from phri_data.schema.feedback import Feedback
     from phri_data.schema.records import StepBlock
     from phri_data.store.mcapfile.decode import DecodedSession
 
@@ -77,6 +78,9 @@ class EvalJob:
     condition: str = ""
     campaign_id: str = ""
     episode: int = 0
+    feedback: tuple[Feedback, ...] = ()
+    """The session's comparisons, demonstrations and e-stops (a replay gives them to a
+    `FeedbackLearner`; closed loop re-simulates them)."""
 
 
 @dataclass(frozen=True)
@@ -130,6 +134,7 @@ def run_job(job: EvalJob, learner: Learner | None = None) -> tuple[JobOutcome, L
                 replay.theta_star,
                 learner_rng(job),
                 replay.scoring,
+                job.feedback,
             )
             study = _study(job, run, log, replay)
     except PhriDataError as err:

@@ -3,6 +3,10 @@ order with the interaction samples; other learners get the samples only."""
 
 from __future__ import annotations
 
+import dataclasses
+from pathlib import Path
+
+import duckdb
 import numpy as np
 
 from phri_data.evaluators.replay import replay_learner
@@ -80,3 +84,30 @@ def test_records_arrive_in_time_order_and_only_for_a_feedback_learner() -> None:
     plain = replay_learner(baseline, context, samples, context.theta0, rng, None, [estop, late])
     assert not isinstance(baseline, FeedbackLearner)
     np.testing.assert_allclose(plain.t_s, [0.0, 0.1, 0.2, 0.3])
+
+
+def test_phri_evaluate_replays_a_recorded_sessions_comparisons(tmp_path: Path) -> None:
+    """rrc replayed on its own sessions (corrections, then 3 comparisons after the task) gets
+    the 3 answers after the last sample and ends near the θ̂ it reached online; map ignores
+    them."""
+    from phri_data import api
+
+    config = api.record_config("cup", learner="rrc", sessions=2, seed=0)
+    config = dataclasses.replace(config, protocol="corrections+comparisons:3")
+    api.record(config, tmp_path / "ds")
+    api.evaluate(tmp_path / "ds", "rrc,map", out=tmp_path / "eval", mode="replay")
+    sessions = duckdb.execute(
+        "SELECT session_id, theta_final, duration_s FROM read_parquet(?)",
+        [str(tmp_path / "ds" / "tables" / "sessions.parquet")],
+    ).fetchall()
+    thetas = duckdb.execute(
+        "SELECT session_id, learner, t_s, theta FROM read_parquet(?) ORDER BY t_s",
+        [str(tmp_path / "eval" / "thetas.parquet")],
+    ).fetchall()
+    for sid, online_final, duration_s in sessions:
+        rrc = [(t, th) for s, learner, t, th in thetas if s == sid and learner == "rrc"]
+        map_ = [(t, th) for s, learner, t, th in thetas if s == sid and learner == "map"]
+        assert len(rrc) == len(map_) + 3
+        assert all(t > duration_s for t, _ in rrc[-3:])
+        assert all(t <= duration_s for t, _ in map_)
+        np.testing.assert_allclose(rrc[-1][1], online_final, atol=0.05)
