@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Protocol
 
 from phri_data.schema.advice import AdviceRecord
-from phri_data.schema.feedback import ComparisonRecord, DemonstrationRecord, EStopRecord
+from phri_data.schema.feedback import ComparisonRecord, DemonstrationRecord, EStopRecord, Feedback
 from phri_data.schema.records import EventRecord, HandBlock, PlanRecord, StepBlock, ThetaRecord
 
 
@@ -65,3 +65,13 @@ class NullSink:
 
     def flush(self) -> None:
         return None
+
+
+def write_feedback(sink: SessionSink, rec: Feedback) -> None:
+    """Send a comparison, demonstration or e-stop to its own method of `sink`."""
+    if isinstance(rec, ComparisonRecord):
+        sink.write_comparison(rec)
+    elif isinstance(rec, DemonstrationRecord):
+        sink.write_demonstration(rec)
+    else:
+        sink.write_estop(rec)

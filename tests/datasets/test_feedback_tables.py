@@ -27,6 +27,7 @@ from phri_data.faults import FAULT_ENV, FAULT_LOG_ENV, Stage
 from phri_data.recorders.config import RecordConfig, session_config_from_dict
 from phri_data.recorders.record import record_dataset
 from phri_data.recorders.setup import build_session
+from phri_data.recorders.sink import write_feedback
 from phri_data.schema.feedback import (
     ComparisonRecord,
     DemonstrationRecord,
@@ -109,12 +110,7 @@ def with_feedback(src: Path, dst: Path, feedback: list[Feedback]) -> None:
         for event in decoded.events:
             w.write_event(event)
         for rec in sorted(feedback, key=feedback_time_ns):
-            if isinstance(rec, ComparisonRecord):
-                w.write_comparison(rec)
-            elif isinstance(rec, DemonstrationRecord):
-                w.write_demonstration(rec)
-            else:
-                w.write_estop(rec)
+            write_feedback(w, rec)
 
 
 def _rows(block: object, lo: int, hi: int) -> dict[str, np.ndarray]:

@@ -21,11 +21,10 @@ from phri_data.datasets.integrity.verify import check_session_mcap
 from phri_data.errors import RecorderError, SchemaError
 from phri_data.recorders import mcap_chunks, mcap_writer
 from phri_data.recorders.mcap_writer import SessionMcapWriter
+from phri_data.recorders.sink import write_feedback
 from phri_data.robot.description import JOINT_NAMES
 from phri_data.robot.kinematics import ArmKinematics
 from phri_data.schema.feedback import (
-    ComparisonRecord,
-    DemonstrationRecord,
     EStopRecord,
     Feedback,
     feedback_time_ns,
@@ -76,13 +75,7 @@ def write_session(path: Path, kin: ArmKinematics, feedback: list[Feedback]) -> P
             w.write_steps(_steps(1000 * sec, 1000, rng))
             w.write_event(EventRecord(t_ns=sec * 10**9, kind="replan", detail={"index": sec}))
             while pending and feedback_time_ns(pending[0]) < (sec + 1) * 10**9:
-                rec = pending.pop(0)
-                if isinstance(rec, ComparisonRecord):
-                    w.write_comparison(rec)
-                elif isinstance(rec, DemonstrationRecord):
-                    w.write_demonstration(rec)
-                else:
-                    w.write_estop(rec)
+                write_feedback(w, pending.pop(0))
             w.flush()
     assert not pending
     return path

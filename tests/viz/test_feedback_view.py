@@ -17,6 +17,7 @@ from test_layers import streams_of
 from phri_data.cli.main import main
 from phri_data.errors import ViewerError
 from phri_data.recorders.mcap_writer import SessionMcapWriter
+from phri_data.recorders.sink import write_feedback
 from phri_data.robot.description import JOINT_NAMES
 from phri_data.robot.kinematics import ArmKinematics
 from phri_data.schema.feedback import ComparisonRecord, DemonstrationRecord, EStopRecord
@@ -140,12 +141,7 @@ def write_session(path: Path, kin: ArmKinematics, with_feedback: bool) -> Path:
             )
             w.flush()
         for rec in _feedback(kin) if with_feedback else []:
-            if isinstance(rec, ComparisonRecord):
-                w.write_comparison(rec)
-            elif isinstance(rec, DemonstrationRecord):
-                w.write_demonstration(rec)
-            else:
-                w.write_estop(rec)
+            write_feedback(w, rec)
     return path
 
 
