@@ -6,9 +6,12 @@ NeurIPS 2020) in cost form: the person's reward of a trajectory ξ is −θ*ᵀ�
 
 * a comparison of A and B is answered A with P(A) = σ(−β_c (θ*ᵀΦ_A − θ*ᵀΦ_B));
 * a demonstration is chosen among candidate trajectories ξ_k with P(k) ∝ exp(−β_d θ*ᵀΦ(ξ_k));
-* a Boltzmann e-stop picks a stopping time among groundings ξ_t ("the trajectory up to t,
-  then stay") with P(t) ∝ exp(−β_e θ*ᵀΦ(ξ_t)); the "keep-out" e-stop (`phri_data.tasks.zones`)
-  is pressed ``estop_reaction_s`` after the end effector enters the task's zone.
+* a Boltzmann e-stop picks a waypoint time t of the plan with P(t) ∝ exp(−β_e cost(t)),
+  cost(t) = θ*ᵀΦ(ξ_{0:t}) + ρ(t) θ*ᵀΦ(ξ*): the run up to t and the rest of the task (share
+  ρ(t) of its waypoints) at the mean rate of the person's own plan ξ* (`phri_data.humans.
+  stopping`, the rrc learner's e-stop model too). They stop just before the plan's costly
+  part, not at its first waypoint. The "keep-out" e-stop (`phri_data.tasks.zones`) is pressed
+  ``estop_reaction_s`` after the end effector enters the task's zone.
 
 Physical corrections keep the session's `HumanModel` (its own β, the calibrated one when the
 session's human parameters come from ``phri calibrate``: that β scores correction candidates,
@@ -51,6 +54,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from phri_data.errors import HumanModelError
+from phri_data.humans.stopping import StopChoices, stop_costs
 
 F64 = NDArray[np.float64]
 
@@ -171,9 +175,11 @@ class FeedbackTeacher:
 
     def choose(self, phis: ArrayLike, beta: float) -> int:
         """Index of a Boltzmann choice among K feature vectors (K, F): P(k) ∝ exp(−β θ*ᵀΦ_k)."""
-        costs = np.asarray(phis, dtype=np.float64) @ self.theta_star
-        logits = -beta * (costs - costs.min())
-        weights = np.exp(logits)
+        return self._boltzmann(np.asarray(phis, dtype=np.float64) @ self.theta_star, beta)
+
+    def _boltzmann(self, costs: F64, beta: float) -> int:
+        """Index drawn with P(k) ∝ exp(−β cost_k) from costs (K,), one uniform."""
+        weights = np.exp(-beta * (costs - costs.min()))
         cumulative = np.cumsum(weights / weights.sum())
         u = float(self.rng.random())
         return min(int(np.searchsorted(cumulative, u, side="right")), len(costs) - 1)
@@ -182,6 +188,19 @@ class FeedbackTeacher:
         """The demonstrated candidate among (K, F) feature vectors (β_d)."""
         return self.choose(phis, self.params.beta_demonstration)
 
-    def choose_stop(self, phis: ArrayLike) -> int:
-        """The stopping time (index) among the groundings' (K, F) feature vectors (β_e)."""
-        return self.choose(phis, self.params.beta_estop)
+    def stop_probabilities(self, choices: StopChoices, phi_own_plan: ArrayLike) -> F64:
+        """P(stop at each of ``choices.times_s``) (S,) under θ* and β_e, the rest of the task
+        charged at the mean rate of the person's own whole-task plan, features phi_own_plan
+        (F,) (`phri_data.humans.stopping`)."""
+        costs = self._stop_costs(choices, phi_own_plan)
+        weights = np.exp(-self.params.beta_estop * (costs - costs.min()))
+        return np.asarray(weights / weights.sum(), dtype=np.float64)
+
+    def choose_stop(self, choices: StopChoices, phi_own_plan: ArrayLike) -> int:
+        """The row of ``choices`` the person stops at (`stop_probabilities`); the last row is
+        "no stop"."""
+        return self._boltzmann(self._stop_costs(choices, phi_own_plan), self.params.beta_estop)
+
+    def _stop_costs(self, choices: StopChoices, phi_own_plan: ArrayLike) -> F64:
+        own = np.array([self.cost(phi_own_plan)])
+        return np.asarray(stop_costs(self.theta_star[None, :], choices, own)[0], dtype=np.float64)

@@ -12,8 +12,9 @@ A protocol is named by a short spec, parts joined by ``+`` (`parse_protocol`):
   (10 Hz), enters the task's keep-out zone (`phri_data.tasks.zones`: a region of space, or
   for the cup task a tilt past which the cup spills); ``estop:boltzmann`` —
   at t = 0 they choose the stopping time from the initial plan by `FeedbackTeacher.choose_stop`
-  over its waypoint times (grounding: the plan up to the waypoint, then staying there; the
-  last waypoint is "no stop"), and press at that time. After a stop the robot holds its
+  over its waypoint times (grounding: the plan up to the waypoint, and the rest of the task at
+  the mean rate of their own plan, `phri_data.humans.stopping`; the last waypoint is "no
+  stop"), and press at that time. After a stop the robot holds its
   configuration at the press for the rest of the session and the person lets go;
 * ``demonstration`` or ``demonstration:S`` — the person guides the arm along a near-optimal
   path for the whole task, or its first S seconds (whole waypoint intervals), then lets the
@@ -42,6 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from phri_data.errors import RecorderError
+from phri_data.humans.stopping import stop_choices
 from phri_data.learners.base import FeedbackLearner, Observation
 from phri_data.planning.trajectory import Trajectory
 from phri_data.recorders.kinesthetic import KinestheticDemonstration
@@ -155,14 +157,14 @@ class SessionFeedback:
             self._emit(writer, rec)
 
     def _boltzmann_stop(self) -> float | None:
-        """The chosen stopping time (s) on the initial plan, None for "no stop"."""
-        plan = self.setup.learner.plan()
-        xi = plan.waypoints_rad
-        w = xi.shape[0]
-        stays = [_stay_after(xi, i) for i in range(1, w)]
-        phis = np.array([self.setup.context.features(ground) for ground in stays])
-        i = 1 + self.setup.teacher.choose_stop(phis)
-        return None if i == w - 1 else float(plan.t_s[i])
+        """The chosen stopping time (s) among the initial plan's waypoint times after 0, None
+        for "no stop" (its last); the rest of the task priced by the person's own plan."""
+        s = self.setup
+        plan = s.learner.plan()
+        choices = stop_choices(s.context.features, plan.t_s, plan.t_s, plan.waypoints_rad, 0.0)
+        own = s.context.plan(np.asarray(s.teacher.theta_star, dtype=np.float64), None, 0.0)
+        i = s.teacher.choose_stop(choices, s.context.features(own.waypoints_rad))
+        return None if i == len(choices.times_s) - 1 else float(choices.times_s[i])
 
     def after_task(self, writer: SessionSink, t_end_ns: int, on_replan: ReplanHook) -> None:
         """The comparison queries after the task: the first shown at t_end_ns, each next one
@@ -212,13 +214,6 @@ class SessionFeedback:
         ctx = self.setup.context
         theta = self.setup.query_rng.uniform(ctx.theta_min, ctx.theta_max)
         return ctx.plan(np.asarray(theta, dtype=np.float64), None, 0.0)
-
-
-def _stay_after(xi: Array, i: int) -> Array:
-    """Waypoints (W, 7) of ξ up to waypoint i, then waypoint i repeated (the e-stop's
-    grounding: "the trajectory up to t, then stay")."""
-    out: Array = np.concatenate([xi[: i + 1], np.repeat(xi[i : i + 1], len(xi) - 1 - i, 0)])
-    return out
 
 
 def _times_ns(traj: Trajectory) -> NDArray[np.int64]:

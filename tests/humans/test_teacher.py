@@ -9,6 +9,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from phri_data.errors import HumanModelError
+from phri_data.humans.stopping import StopChoices
 from phri_data.humans.teacher import FeedbackTeacher, TeacherParams, logistic, teacher_params
 from phri_data.tasks.zones import HUMAN_ZONE, BoxZone, TiltZone, keepout_zone
 
@@ -76,6 +77,24 @@ def test_boltzmann_choice_frequencies() -> None:
     weights = np.exp(-2.0 * np.array([0.0, 0.5, 2.0]))
     expected = weights / weights.sum()
     assert np.all(np.abs(counts / n - expected) < 5.0 * np.sqrt(expected * (1 - expected) / n))
+
+
+def test_the_boltzmann_stop_comes_just_before_the_costly_part() -> None:
+    # 10 waypoints; the plan costs 0.1 per waypoint in feature 0 (θ 1), and from waypoint 7
+    # on 1 per waypoint in feature 1 (θ 2); the person's own plan costs 3 (0.3 / waypoint)
+    k1 = np.array([0, 0, 0, 0, 0, 0, 1, 2, 3, 4], dtype=float)
+    phi_run = np.stack([0.1 * np.arange(1, 11), k1], axis=1)  # stops at waypoints 1..10
+    remaining = (10 - np.arange(1, 11)) / 10
+    choices = StopChoices(np.arange(1.0, 11.0), phi_run, remaining, None)
+    own = np.array([1.0, 1.0])  # θᵀΦ = 3
+    p = _teacher(beta_estop=1.0).stop_probabilities(choices, own)
+    assert p.sum() == pytest.approx(1.0)
+    # cost 3 − 0.2 i up to waypoint 6 (each saves 0.3 − 0.1), then + 2 per waypoint: the mode
+    # is waypoint 6 (P ≈ 0.25), the first e^-1 of it
+    assert int(np.argmax(p)) == 5 and p[0] < 0.5 * p[5]
+    assert p[6:].sum() < 0.1  # later stops ran into the costly part (P ≈ 0.05)
+    draws = [_teacher(seed).choose_stop(choices, own) for seed in range(400)]
+    assert abs(np.mean(np.array(draws) == 5) - p[5]) < 0.08
 
 
 def test_parameters_are_validated_and_logged_whole() -> None:

@@ -184,19 +184,19 @@ def test_a_demonstration_at_one_features_optimum_raises_its_weight() -> None:
 
 
 def keep_out_features(xi: Array) -> Array:
-    """Φ = (0, 10 Σ max(0, ξ_·0 − 0.4)², 0): joint 0 past 0.4 rad is the keep-out zone. No
-    efficiency cost: a path-length cost makes every earlier stop cheaper under any θ (the
-    grounding has no progress reward), which would hide what the stop says about θ_1."""
-    return np.array([0.0, 10.0 * np.sum(np.maximum(xi[:, 0] - 0.4, 0.0) ** 2), 0.0])
+    """Φ = (0, 10 Σ max(0, 0.3 − ‖(ξ_·0, ξ_·1) − (0.5, 0.5)‖), 0): a keep-out disc of joints 0
+    and 1 that the θ0 plan crosses mid-way and plans of θ_1 ≥ 1 pass outside."""
+    d = np.hypot(xi[1:, 0] - 0.5, xi[1:, 1] - 0.5)
+    return np.array([0.0, 10.0 * np.sum(np.maximum(0.3 - d, 0.0)), 0.0])
 
 
 def test_an_estop_at_the_keep_out_zone_raises_its_weight() -> None:
-    """The robot follows its plan; the person stops it as joint 0 reaches 0.4 rad. Any earlier
-    stop was as cheap, so the stop says only that running on was costly: θ_1 = 0 loses
-    (its likelihood 1/11 against about 1/6 for θ_1 ≥ 0.1, so its mass falls to ~0.58 of
-    the prior's), and the mean rises."""
+    """The robot follows its plan; the person stops it 0.2 s after it enters the disc. Under a
+    high θ_1 the coming part of the plan costs more than the rest of the person's own plan,
+    under θ_1 = 0 every stop costs the same: θ_1 = 0 loses more than half its mass (0.41 of
+    the prior's) and the mean rises from 0.5 to 0.62."""
     context = toy_context(keep_out_features)
-    rrc = RRCLearner(prior="uniform", switch_prob=0.0, beta_estop=20.0)
+    rrc = RRCLearner(prior="uniform", switch_prob=0.0)
     rrc.reset(context, np.random.default_rng(0))
     prior_mean = float(np.asarray(rrc.theta_)[1])
     assert rrc.belief_ is not None
@@ -205,7 +205,8 @@ def test_an_estop_at_the_keep_out_zone_raises_its_weight() -> None:
     plan = rrc.plan()
     fine_t = np.arange(0.1, 10.0, 0.1)
     fine_q = np.stack([np.interp(fine_t, plan.t_s, plan.waypoints_rad[:, j]) for j in range(7)], 1)
-    t_stop = float(fine_t[np.argmax(fine_q[:, 0] > 0.4)]) - 0.1
+    inside = np.hypot(fine_q[:, 0] - 0.5, fine_q[:, 1] - 0.5) < 0.3
+    t_stop = float(fine_t[np.argmax(inside)]) + 0.2
     for t_s, q in zip(fine_t, fine_q, strict=True):
         if t_s >= t_stop - 1e-9:
             break
@@ -213,8 +214,8 @@ def test_an_estop_at_the_keep_out_zone_raises_its_weight() -> None:
     q_stop = np.array([np.interp(t_stop, plan.t_s, plan.waypoints_rad[:, j]) for j in range(7)])
     rrc.observe_feedback(EStopRecord(0, round(t_stop * 1e9), "keep-out", q_stop, np.zeros(3)))
     theta = np.asarray(rrc.theta_)
-    assert rrc.n_updates_["estop"] == 1 and theta[1] > prior_mean + 0.01, theta
-    assert float(rrc.belief_.probabilities[zero].sum()) < 0.7 * prior_zero
+    assert rrc.n_updates_["estop"] == 1 and theta[1] > prior_mean + 0.06, theta
+    assert float(rrc.belief_.probabilities[zero].sum()) < 0.6 * prior_zero
     assert abs(rrc.plan().t_s[0] - t_stop) < 1e-9  # replanned from the stop
 
 

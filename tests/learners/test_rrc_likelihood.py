@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from phri_data.humans.stopping import StopChoices
 from phri_data.learners.rrc import grounding, likelihood
 from phri_data.planning.trajectory import Trajectory
 
@@ -29,9 +30,6 @@ def test_every_kind_matches_enumeration(n_choices: int, beta: float) -> None:
     for c in range(n_choices):
         got = likelihood.choice_log_likelihood(SUPPORT, phi, c, beta)
         np.testing.assert_allclose(got, expected[:, c], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(
-            likelihood.estop_log_likelihood(SUPPORT, phi, c, beta), expected[:, c], atol=1e-12
-        )
     np.testing.assert_allclose(
         likelihood.correction_log_likelihood(SUPPORT, phi[0], phi[1:], beta),
         expected[:, 0],
@@ -44,6 +42,21 @@ def test_every_kind_matches_enumeration(n_choices: int, beta: float) -> None:
     )
     # the choice probabilities of each θ sum to 1
     np.testing.assert_allclose(np.exp(expected).sum(axis=1), 1.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("beta", [0.3, 2.0])
+def test_estop_matches_enumeration_of_run_plus_completion(beta: float) -> None:
+    rng = np.random.default_rng(7)
+    phi_run = rng.uniform(0.0, 3.0, (4, 2))
+    remaining = np.array([0.75, 0.5, 0.25, 0.0])
+    completion = rng.uniform(0.0, 4.0, len(SUPPORT))  # J*(θ_k)
+    for c in range(4):
+        choices = StopChoices(np.arange(1.0, 5.0), phi_run, remaining, c)
+        got = likelihood.estop_log_likelihood(SUPPORT, choices, completion, beta)
+        for k, theta in enumerate(SUPPORT):
+            costs = [float(theta @ phi_run[s]) + remaining[s] * completion[k] for s in range(4)]
+            weights = [math.exp(-beta * cost) for cost in costs]
+            assert got[k] == pytest.approx(math.log(weights[c] / sum(weights)), abs=1e-12)
 
 
 def test_comparison_is_the_bradley_terry_softmax() -> None:
@@ -89,18 +102,28 @@ def _path_features(xi: np.ndarray) -> np.ndarray:
     return np.array([np.sum(np.linalg.norm(np.diff(xi, axis=0), axis=1)), xi[-1, 0]])
 
 
-def test_estop_choices_ground_run_to_t_then_stay() -> None:
+def test_estop_choices_ground_the_run_to_t_and_the_share_left() -> None:
     grid = np.linspace(0.0, 2.0, 5)  # 0, 0.5, ..., 2.0
     plan_q = np.outer(grid, np.ones(7))  # joint angles = t
     plan = Trajectory(plan_q, grid)
     executed_t = np.array([0.0, 0.4, 0.7])
     executed_q = np.outer(executed_t, np.ones(7))
-    phi, row = grounding.estop_choices(_path_features, grid, executed_t, executed_q, plan, 0.7)
-    assert phi.shape == (5, 2) and row == 1  # stops 0.5, 0.7, 1.0, 1.5, 2.0
-    # stopping at 0.7 holds q = 0.7 from then on; never stopping runs the whole plan
-    np.testing.assert_allclose(phi[row], [0.7 * np.sqrt(7), 0.7], atol=1e-12)
-    np.testing.assert_allclose(phi[-1], [2.0 * np.sqrt(7), 2.0], atol=1e-12)
-    assert np.all(np.diff(phi[:, 0]) > 0)  # later stops travel further
+    choices = grounding.estop_choices(
+        _path_features, grid, executed_t, executed_q, plan, 0.7, from_s=0.7
+    )
+    # a reacting press: itself and the later waypoint times; the last is "no stop"
+    np.testing.assert_allclose(choices.times_s, [0.7, 1.0, 1.5, 2.0])
+    assert choices.chosen == 0
+    # the run to 0.7 ends at q = 0.7 (no held waypoints); never stopping runs the whole plan
+    np.testing.assert_allclose(choices.phi_run[0], [0.7 * np.sqrt(7), 0.7], atol=1e-12)
+    np.testing.assert_allclose(choices.phi_run[-1], [2.0 * np.sqrt(7), 2.0], atol=1e-12)
+    # waypoints summed: 0.5, 0.7 → 2 of 4; 1.0 → 2; 1.5 → 3; 2.0 → 4
+    np.testing.assert_allclose(choices.remaining, [0.5, 0.5, 0.25, 0.0])
+    decided_at_0 = grounding.estop_choices(
+        _path_features, grid, executed_t, executed_q, plan, 0.7, from_s=0.0
+    )
+    np.testing.assert_allclose(decided_at_0.times_s, [0.5, 0.7, 1.0, 1.5, 2.0])
+    assert decided_at_0.chosen == 1
 
 
 def test_demonstration_choices_keep_the_end_points() -> None:

@@ -239,6 +239,24 @@ def test_boltzmann_estop_stops_at_a_plan_waypoint_time_and_holds() -> None:
     assert np.abs(steps.qd_rad_s[settled]).max() < 0.02
 
 
+@pytest.mark.parametrize("task", ["cup", "laptop"])
+def test_the_boltzmann_stop_is_not_at_the_first_waypoint_almost_surely(task: str) -> None:
+    # with the literal "stay" (no price for the task left undone) the cup stop was at the
+    # first waypoint with P ≈ 0.93; now 0.24 (cup) and 0.08 (laptop, where the stop is
+    # spread over the waypoints before the path enters the feature's disc at 5.5 s)
+    from phri_data.humans.stopping import stop_choices
+    from phri_data.recorders.setup import build_session
+
+    s = build_session(_config(task, "estop:boltzmann", 15.0))
+    plan = s.learner.plan()
+    choices = stop_choices(s.context.features, plan.t_s, plan.t_s, plan.waypoints_rad, 0.0)
+    own = s.context.plan(s.teacher.theta_star, None, 0.0)
+    p = s.teacher.stop_probabilities(choices, s.context.features(own.waypoints_rad))
+    assert p[0] < 0.4 and p[-1] < 0.01  # "no stop" is the last choice
+    if task == "laptop":
+        assert p[choices.times_s <= 6.0].sum() > 0.95
+
+
 def test_closed_loop_evaluation_takes_a_protocol() -> None:
     from phri_data.evaluators.closed_loop import closed_loop_learner
 

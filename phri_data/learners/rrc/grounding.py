@@ -18,9 +18,10 @@ learner's generator so that a seed fixes them:
   ``step_rad`` in a random joint direction at a random waypoint, shaped by the deformation
   vector H over n waypoints (`phri_data.planning.deformation`, μ = 1 rad per unit push); the
   end points never move.
-* e-stop: stopping times on the task's waypoint grid and the logged one; ψ(t) = the robot's
-  nominal trajectory (executed samples up to the stop, then the plan in force) up to t, then
-  holding q(t) (the paper's "trajectory up to t, then stay").
+* e-stop: the logged stop and the later times of the task's waypoint grid (every grid time
+  for a Boltzmann stop, chosen at t = 0), on the robot's nominal trajectory (the executed
+  samples up to the stop, then the plan in force); each charged its run up to t and the rest
+  of the task at each θ's own plan's mean rate (`phri_data.humans.stopping`).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from phri_data.humans.stopping import StopChoices, stop_choices
 from phri_data.learners.base import Array, LearnerContext, Observation
 from phri_data.planning.deformation import deformation_displacement
 from phri_data.planning.trajectory import Trajectory
@@ -90,18 +92,17 @@ def demonstration_choices(
     return np.asarray(np.stack(rows), dtype=np.float64)
 
 
-def nominal_positions(
-    times_s: Array, executed_t_s: Array, executed_q_rad: Array, plan: Trajectory, t_stop_s: float
-) -> Array:
-    """(T, 7) rad at times_s: the executed samples (M,) / (M, 7) for t ≤ t_stop_s, the plan in
-    force after it (linear interpolation, held at the ends)."""
-    times = np.asarray(times_s, dtype=np.float64)
-    out = np.empty((len(times), executed_q_rad.shape[1]))
-    before = times <= t_stop_s
-    for j in range(out.shape[1]):
-        out[before, j] = np.interp(times[before], executed_t_s, executed_q_rad[:, j])
-        out[~before, j] = np.interp(times[~before], plan.t_s, plan.waypoints_rad[:, j])
-    return out
+def nominal_path(
+    executed_t_s: Array, executed_q_rad: Array, plan: Trajectory, t_stop_s: float
+) -> tuple[Array, Array]:
+    """(times (M',) s, positions (M', 7) rad): the executed samples (M,) / (M, 7) up to and
+    including t_stop_s, then the waypoints of the plan in force after it."""
+    executed_t = np.asarray(executed_t_s, dtype=np.float64)
+    keep = executed_t <= t_stop_s
+    after = plan.t_s > t_stop_s
+    times = np.concatenate([executed_t[keep], plan.t_s[after]])
+    states = np.vstack([np.asarray(executed_q_rad)[keep], plan.waypoints_rad[after]])
+    return times, np.asarray(states, dtype=np.float64)
 
 
 def estop_choices(
@@ -111,15 +112,9 @@ def estop_choices(
     executed_q_rad: Array,
     plan: Trajectory,
     t_stop_s: float,
-) -> tuple[Array, int]:
-    """(Φ (S, F) of "run to t_k, then stay" for each candidate stopping time t_k, the row of
-    t_stop_s). Candidates: the grid times grid_t_s (W,) s after 0 and t_stop_s itself; the
-    trajectory is sampled on the grid. executed_* must end at (t_stop_s, q at the stop)."""
-    grid = np.asarray(grid_t_s, dtype=np.float64)
-    stops = np.unique(np.append(grid[grid > 0.0], t_stop_s))
-    held_times = np.minimum(grid[None, :], stops[:, None])  # (S, W)
-    positions = nominal_positions(
-        held_times.ravel(), executed_t_s, executed_q_rad, plan, t_stop_s
-    ).reshape(len(stops), len(grid), -1)
-    phi = np.stack([features(held) for held in positions])
-    return np.asarray(phi, dtype=np.float64), int(np.searchsorted(stops, t_stop_s))
+    from_s: float,
+) -> StopChoices:
+    """The choice set of a logged stop at t_stop_s: the grid times (W,) s after from_s and
+    t_stop_s, grounded on `nominal_path`. executed_* must end at (t_stop_s, q at the stop)."""
+    times, states = nominal_path(executed_t_s, executed_q_rad, plan, t_stop_s)
+    return stop_choices(features, grid_t_s, times, states, from_s, t_stop_s)

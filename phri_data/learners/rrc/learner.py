@@ -201,7 +201,8 @@ class RRCLearner:
             q = feedback.waypoints_rad[-1]
         else:
             q = np.asarray(feedback.q_rad, dtype=np.float64)
-            log_lik = self._estop_log_likelihood(t_s, q, beta)
+            decided_s = 0.0 if feedback.reason == "boltzmann" else t_s
+            log_lik = self._estop_log_likelihood(t_s, q, decided_s, beta)
         self._update(log_lik, kind, t_s, q)
 
     def propose_comparison(
@@ -282,15 +283,23 @@ class RRCLearner:
         """The deformation step μ in use: the setting, else the profile's."""
         return float(context.mu_rad_per_nm if self.settings["mu"] is None else self.settings["mu"])
 
-    def _estop_log_likelihood(self, t_stop_s: float, q_stop: Array, beta: float) -> Array:
+    def _estop_log_likelihood(
+        self, t_stop_s: float, q_stop: Array, decided_s: float, beta: float
+    ) -> Array:
+        """The stop at t_stop_s among the stopping times after decided_s; each support point's
+        completion cost from its whole-task plan (the query candidates' cache)."""
         context, plan = self._require()
         before = [(t, q) for t, q in self._executed if t < t_stop_s]
         times = np.array([t for t, _ in before] + [t_stop_s])
         states = np.vstack([q for _, q in before] + [q_stop])
-        phi, row = grounding.estop_choices(
-            context.features, self._grid_t_s, times, states, plan, t_stop_s
+        choices = grounding.estop_choices(
+            context.features, self._grid_t_s, times, states, plan, t_stop_s, decided_s
         )
-        return likelihood.estop_log_likelihood(self._require_belief().support, phi, row, beta)
+        support = self._require_belief().support
+        completion = np.array(
+            [support[k] @ self._candidates.get(context, support, k)[1] for k in range(len(support))]
+        )
+        return likelihood.estop_log_likelihood(support, choices, completion, beta)
 
     def _update(self, log_lik: Array, kind: str, t_s: float, q_rad: Array) -> None:
         """Bayes update on one feedback; replan from (t_s, q_rad) when the mean moved."""

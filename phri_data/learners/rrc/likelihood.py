@@ -17,14 +17,19 @@ Every function takes the features Φ (·, F) of the grounded choices (`grounding
 * demonstration: C ≈ the demonstration plus deformations of it (Jeon et al., Table 1,
   "demonstrations", with C the trajectories near the demonstration: local optimality, Levine &
   Koltun, ICML 2012);
-* e-stop: C = the stopping times, ψ(t) = the trajectory up to t, then stay (Jeon et al.,
-  Table 1, "e-stop").
+* e-stop: C = the stopping times, ψ(t) = the trajectory up to t, then the rest of the task
+  left undone, charged at the mean waypoint cost of each θ's own whole-task plan (Jeon et al.,
+  Table 1, "e-stop", with the progress their rewards pay for; `phri_data.humans.stopping`
+  derives it). Its costs are not θᵀΦ of one choice set: they take (K, S) costs.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
+
+from phri_data.errors import LearnerError
+from phri_data.humans.stopping import StopChoices, stop_costs
 
 Array = NDArray[np.float64]
 
@@ -34,7 +39,12 @@ def choice_log_likelihood(
 ) -> Array:
     """log P(chosen | θ_k) (K,) for support (K, F), choice features phi_choices (C, F)."""
     weighted = np.asarray(support, dtype=np.float64) * np.asarray(beta, dtype=np.float64)
-    utility = -(weighted @ np.asarray(phi_choices, dtype=np.float64).T)  # (K, C)
+    return cost_log_likelihood(weighted @ np.asarray(phi_choices, dtype=np.float64).T, chosen)
+
+
+def cost_log_likelihood(scaled_costs: Array, chosen: int) -> Array:
+    """log P(chosen | θ_k) (K,) from β-scaled choice costs (K, C): a softmax of −cost."""
+    utility = -np.asarray(scaled_costs, dtype=np.float64)
     peak = np.max(utility, axis=1, keepdims=True)
     log_norm = peak[:, 0] + np.log(np.sum(np.exp(utility - peak), axis=1))
     return np.asarray(utility[:, chosen] - log_norm, dtype=np.float64)
@@ -71,8 +81,12 @@ def demonstration_log_likelihood(
 
 
 def estop_log_likelihood(
-    support: Array, phi_held: Array, stop_index: int, beta: float | Array
+    support: Array, choices: StopChoices, completion_cost: Array, beta: float
 ) -> Array:
-    """log P(stop at t_stop | θ) (K,): phi_held (S, F) the features of "run to t_s, then stay"
-    for each candidate stopping time t_s, stop_index the logged one's row."""
-    return choice_log_likelihood(support, phi_held, stop_index, beta)
+    """log P(stop at the logged time | θ) (K,): ``choices`` the stopping times with the
+    logged one's row, completion_cost (K,) each support point's whole-task plan cost
+    J*(θ_k) = θ_kᵀΦ(ξ*_θk) (`phri_data.humans.stopping.stop_costs`)."""
+    if choices.chosen is None:
+        raise LearnerError("rrc: an e-stop's choice set has no logged stop")
+    costs = stop_costs(support, choices, completion_cost)
+    return cost_log_likelihood(float(beta) * costs, choices.chosen)
