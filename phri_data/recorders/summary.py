@@ -109,11 +109,25 @@ class SessionTrace:
                 ),
             )
         elif not obs.interacting and self._open is not None:
-            self._close(writer, t_ns - round(self.sample_period_s * 1e9))
+            self._close(writer, t_ns - round(self.sample_period_s * 1e9), before)
 
-    def _close(self, writer: SessionSink, t_end_ns: int) -> None:
+    def _close(
+        self, writer: SessionSink, t_end_ns: int, theta_at_close: Array | None = None
+    ) -> None:
+        """Log the open correction. Its theta_after is θ̂ once the learner processed it: the
+        learner's θ̂ after it observed the closing (first quiet) sample when that observe
+        changed it (``rrc`` updates there, `theta_at_close` being θ̂ before it), else the
+        last θ̂ logged (learners that update during the correction)."""
         if self._open is None:
             return
+        theta_after = self.theta[-1] if self.theta else np.zeros(0)
+        latest = self.setup.learner.theta_
+        if (
+            latest is not None
+            and theta_at_close is not None
+            and not np.array_equal(latest, theta_at_close)
+        ):
+            theta_after = np.array(latest, dtype=np.float64)
         first = self._open["first"]
         last = len(self.sample_tau) if self.sample_interacting[-1] else len(self.sample_tau) - 1
         tau = np.array(self.sample_tau[first:last]).reshape(-1, 7)
@@ -128,7 +142,7 @@ class SessionTrace:
                 effort_force_Ns=0.0,
                 peak_force_N=0.0,
                 theta_before=self._open["theta_before"],
-                theta_after=self.theta[-1] if self.theta else np.zeros(0),
+                theta_after=theta_after,
             )
         )
         self._event(
