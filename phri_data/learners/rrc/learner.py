@@ -12,8 +12,10 @@ from the feedback's (t, q), warm-started.
   change during the correction) against that push scaled by s ∈ [−1, 1);
 * comparisons: the record's phi_a / phi_b and chosen (`ComparisonRecord`);
 * demonstrations: the guided path against deformations of it (`DemonstrationRecord`);
-* e-stops: the logged stop time against the grid's (`EStopRecord`), on the executed samples
-  this learner observed up to the stop and the plan in force after it.
+* e-stops: the logged stop time against the later grid times (every grid time for a
+  ``boltzmann`` stop, chosen at t = 0) (`EStopRecord`), on the executed samples this learner
+  observed up to the stop and the plan in force after it; the rest of the task is charged at
+  the mean rate of each grid point's whole-task plan (`phri_data.humans.stopping`).
 
 Queries (`propose_comparison`): whole-task plans from the start under grid weights, the belief's
 most probable one and n_candidates − 1 drawn from it; the pair by ``query`` (`query`).
