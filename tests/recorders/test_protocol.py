@@ -257,6 +257,15 @@ def test_the_boltzmann_stop_is_not_at_the_first_waypoint_almost_surely(task: str
         assert p[choices.times_s <= 6.0].sum() > 0.95
 
 
+@pytest.mark.parametrize(("task", "at_least"), [("cup", 0.15), ("laptop", 1.5)])
+def test_a_keep_out_stop_raises_the_protected_weight(task: str, at_least: float) -> None:
+    # from θ0 (weight 0), one stop and no corrections: cup 0.25 of θ_max 1, laptop 3.1 of 10
+    # (the literal "up to t, then stay" left both at exactly 0)
+    run = run_session(_config(task, "estop", 15.0, learner="rrc"), None)
+    assert run.trace is not None and [type(r) for r in run.feedback] == [EStopRecord]
+    assert run.trace.theta[0][1] == 0.0 and run.trace.theta[-1][1] > at_least
+
+
 def test_closed_loop_evaluation_takes_a_protocol() -> None:
     from phri_data.evaluators.closed_loop import closed_loop_learner
 
