@@ -8,6 +8,8 @@ from pathlib import Path
 import typer
 
 from phri_data.executors import MAX_JOBS
+from phri_data.recorders.limits import MAX_DURATION_S, MAX_FEEDBACK_EVENTS, MAX_SESSIONS
+from phri_data.recorders.protocol_spec import MAX_QUERIES
 
 HELP = """Learning from every kind of feedback (docs/feedback.md): run every condition closed loop on the same simulated participants (a paired design) and plot regret and θ error against the number of feedback events.
 
@@ -24,10 +26,23 @@ Example:
 def experiment(
     out: Path = typer.Option(..., help="Output directory (must be empty or new)."),
     tasks: str = typer.Option("cup", help="Comma-separated objective tasks (phri list tasks)."),
-    participants: int = typer.Option(10, help="Simulated participants per task (paired)."),
-    queries: int = typer.Option(8, help="Comparison queries per session where a protocol asks."),
-    max_events: int = typer.Option(10, help="The curves' last number of feedback events."),
-    seed: int = typer.Option(0, help="Base seed: participant i of seed s is the same person."),
+    participants: int = typer.Option(
+        10, help=f"Simulated participants per task (paired), 1 ≤ N ≤ {MAX_SESSIONS}."
+    ),
+    queries: int = typer.Option(
+        8, help=f"Comparison queries per session where a protocol asks, 1 ≤ Q ≤ {MAX_QUERIES}."
+    ),
+    max_events: int = typer.Option(
+        10, help=f"The curves' last number of feedback events, 1 ≤ K ≤ {MAX_FEEDBACK_EVENTS}."
+    ),
+    seed: int = typer.Option(
+        0, help="Base seed, 0 ≤ s ≤ 2⁶³−1: participant i of seed s is the same person."
+    ),
+    duration: float | None = typer.Option(
+        None,
+        help=f"Session length in s, 0 < T ≤ {MAX_DURATION_S:g} in whole 0.1 s blocks "
+        "(default: each task's own, 15 s for the study tasks).",
+    ),
     human: str = typer.Option("corl2017", help="Simulated human model (phri list humans)."),
     jobs: int = typer.Option(1, help=f"Sessions run in parallel, 1 ≤ J ≤ {MAX_JOBS}."),
     executor: str = typer.Option("process", help="process or ray."),
@@ -55,6 +70,7 @@ def experiment(
             max_events=max_events,
             seed=seed,
             human=human,
+            duration_s=duration,
             jobs=jobs,
             executor=executor,
             overwrite=overwrite,

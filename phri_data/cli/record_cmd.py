@@ -149,7 +149,8 @@ def record(
     teacher_param: list[str] = typer.Option(
         [],
         help="Override a simulated-teacher parameter of a feedback protocol, KEY=VALUE "
-        "(repeatable), e.g. beta_comparison=2 (0 ≤ β ≤ 1e6 per cost unit).",
+        "(repeatable), finite and within its range, e.g. beta_comparison=2 (0 ≤ β ≤ 1e6 per "
+        "cost unit); the error names the range.",
     ),
     same_participant: bool = typer.Option(
         False, help="Do not vary the human's parameters between sessions."

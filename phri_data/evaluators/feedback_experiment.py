@@ -32,9 +32,10 @@ from phri_data import metrics
 from phri_data.errors import EvaluationError
 from phri_data.evaluators.outputs import check_fresh_out_dir
 from phri_data.evaluators.replay import memoized_full_plans
-from phri_data.executors import make_executor
-from phri_data.recorders.config import RecordConfig, check_count
-from phri_data.recorders.limits import MAX_SESSIONS
+from phri_data.executors import MAX_JOBS, make_executor
+from phri_data.recorders.config import RecordConfig, check_count, check_duration
+from phri_data.recorders.limits import MAX_FEEDBACK_EVENTS, MAX_SEED, MAX_SESSIONS
+from phri_data.recorders.protocol_spec import MAX_QUERIES
 from phri_data.schema.feedback import feedback_kind, feedback_time_ns
 
 Array = NDArray[np.float64]
@@ -221,12 +222,17 @@ def run_experiment(
     from phri_data.humans import HUMANS
     from phri_data.tasks import TASKS
 
+    check_count("participants", participants, 1, MAX_SESSIONS)
+    check_count("queries", queries, 1, MAX_QUERIES)
+    check_count("max-events", max_events, 1, MAX_FEEDBACK_EVENTS)
+    check_count("seed", seed, 0, MAX_SEED)
+    check_count("jobs", jobs, 1, MAX_JOBS)
+    if duration_s is not None:
+        check_duration("duration", duration_s)
     chosen = tuple(conditions) if conditions is not None else default_conditions(queries)
     for task in tasks:
         TASKS.get(task)  # an unknown task: a ConfigError naming it, before any work
     HUMANS.get(human)
-    check_count("participants", participants, 1, MAX_SESSIONS)
-    check_count("max-events", max_events, 1, 1000)
     out = Path(out_dir)
     check_fresh_out_dir(out, overwrite, MARKER, "experiment")
     plan = jobs_for(chosen, tasks, participants, seed, human, duration_s)

@@ -15,3 +15,5 @@ MAX_DURATION_S = 600.0
 """Longest session (s), 40 times the studies' 15 s. The loop holds the whole session's 1 kHz
 state in memory: about 1 MB per simulated second (measured 0.8 MB/s peak RSS: 120 B of MuJoCo
 state per step, sensors and the step table), so about 0.6 GB per parallel session at 600 s."""
+MAX_FEEDBACK_EVENTS = 1000
+"""Longest curve (feedback events) `phri experiment` reports (`--max-events`)."""

@@ -36,6 +36,7 @@ from hypothesis import strategies as st
 
 from phri_data.cli.main import app, main
 from phri_data.humans.params import HumanParams
+from phri_data.humans.teacher import TeacherParams
 from phri_data.learners import LEARNERS
 from phri_data.learners.factory import learner_settings
 
@@ -66,6 +67,9 @@ CHEAP = {"hierarchical": ("n_iterations=1", "rollouts_per_iteration=2")}
 
 SESSION_S = "2"
 """Simulated seconds of a legal `record` run: long enough for one correction on cup."""
+
+FEEDBACK_PROTOCOL = "corrections+comparisons:1+estop+demonstration:1"
+"""The protocol of a `record` run: one of every kind, so that every teacher setting applies."""
 
 OBJECTIVE_TASK, COLLABORATIVE_TASK, SEQUENTIAL_TASK = "cup", "transport", "tabletop"
 SHARED_DATASETS = Path(
@@ -141,6 +145,8 @@ def key_value_cases() -> list[tuple[tuple[str, ...], str, str, str]]:
     for path, option in key_value_flags():
         if option == "--human-param":
             cases += [(path, option, "", f.name) for f in dataclasses.fields(HumanParams)]
+        elif option == "--teacher-param":
+            cases += [(path, option, "", f.name) for f in dataclasses.fields(TeacherParams)]
         elif option == "--learner-param":
             cases += [
                 (path, option, name, key)
@@ -165,6 +171,11 @@ def base_argv(path: tuple[str, ...], work: Path, fx: Fixtures, learner: str = ""
         ("demo",): ["demo", "--no-check", "--jobs", "1", "--study-logs", str(fx.study)],
         ("view",): ["view", str(fx.mcap), "--save", str(work / "view.rrd")],
         ("dataset", "sql"): ["dataset", "sql", str(fx.dataset), "SELECT session_id FROM sessions"],
+        ("experiment",): [
+            "experiment",
+            *("--tasks", "cup", "--participants", "1", "--queries", "1", "--max-events", "1"),
+            *("--duration", SESSION_S, "--jobs", "1"),
+        ],
         ("calibrate",): [
             "calibrate",
             str(fx.imported),
@@ -176,7 +187,14 @@ def base_argv(path: tuple[str, ...], work: Path, fx: Fixtures, learner: str = ""
     if path == ("record",):
         for setting in CHEAP.get(learner, ()):
             argv = [*argv, "--learner-param", setting]
-    if path in {("record",), ("evaluate",), ("import",), ("demo",), ("calibrate",)}:
+    if path in {
+        ("record",),
+        ("evaluate",),
+        ("import",),
+        ("demo",),
+        ("calibrate",),
+        ("experiment",),
+    }:
         argv = [*argv, "--out", out, "--quiet"]
     return argv
 
@@ -349,7 +367,8 @@ def _key_value_argv(
     path: tuple[str, ...], option: str, learner: str, key: str, value: str, work: Path, fx: Fixtures
 ) -> list[str]:
     setting = f"{learner}.{key}" if path == ("evaluate",) else key
-    return [*base_argv(path, work, fx, learner), option, f"{setting}={value}"]
+    protocol = ["--protocol", FEEDBACK_PROTOCOL] if option == "--teacher-param" else []
+    return [*base_argv(path, work, fx, learner), *protocol, option, f"{setting}={value}"]
 
 
 @pytest.mark.parametrize("value", VALUES)

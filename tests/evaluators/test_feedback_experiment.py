@@ -35,12 +35,18 @@ def experiment(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
+def _query(sql: str, path: Path) -> list[tuple[object, ...]]:
+    """Rows of `sql` over the Parquet file `path`, on a connection of its own."""
+    with duckdb.connect() as con:
+        return con.execute(sql, [str(path)]).fetchall()
+
+
 def _curves(out: Path) -> list[tuple[str, str, int, str, float]]:
     sql = (
         "SELECT condition, participant, events, kind, regret FROM read_parquet(?) "
         "ORDER BY condition, participant, events"
     )
-    rows = duckdb.execute(sql, [str(out / "feedback_curves.parquet")]).fetchall()
+    rows = _query(sql, out / "feedback_curves.parquet")
     return [(str(c), str(p), int(k), str(kind), float(r)) for c, p, k, kind, r in rows]
 
 
@@ -79,11 +85,11 @@ def test_outputs_and_their_hashes(experiment: Path) -> None:
     report = (experiment / "report.md").read_text()
     assert "rrc: comparisons (active)" in report and "plots/feedback_cup.png" in report
     assert (experiment / "plots" / "feedback_cup.png").stat().st_size > 10_000
-    summary = duckdb.execute(
+    summary = _query(
         "SELECT count(*) FROM read_parquet(?) WHERE score = 'regret'",
-        [str(experiment / "feedback_summary.parquet")],
-    ).fetchone()
-    assert summary == (7 * 5,)
+        experiment / "feedback_summary.parquet",
+    )
+    assert summary == [(7 * 5,)]
 
 
 def test_a_second_run_refuses_the_folder_unless_overwrite(experiment: Path) -> None:

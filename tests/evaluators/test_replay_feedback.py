@@ -96,14 +96,15 @@ def test_phri_evaluate_replays_a_recorded_sessions_comparisons(tmp_path: Path) -
     config = dataclasses.replace(config, protocol="corrections+comparisons:3")
     api.record(config, tmp_path / "ds")
     api.evaluate(tmp_path / "ds", "rrc,map", out=tmp_path / "eval", mode="replay")
-    sessions = duckdb.execute(
-        "SELECT session_id, theta_final, duration_s FROM read_parquet(?)",
-        [str(tmp_path / "ds" / "tables" / "sessions.parquet")],
-    ).fetchall()
-    thetas = duckdb.execute(
-        "SELECT session_id, learner, t_s, theta FROM read_parquet(?) ORDER BY t_s",
-        [str(tmp_path / "eval" / "thetas.parquet")],
-    ).fetchall()
+    with duckdb.connect() as con:
+        sessions = con.execute(
+            "SELECT session_id, theta_final, duration_s FROM read_parquet(?)",
+            [str(tmp_path / "ds" / "tables" / "sessions.parquet")],
+        ).fetchall()
+        thetas = con.execute(
+            "SELECT session_id, learner, t_s, theta FROM read_parquet(?) ORDER BY t_s",
+            [str(tmp_path / "eval" / "thetas.parquet")],
+        ).fetchall()
     for sid, online_final, duration_s in sessions:
         rrc = [(t, th) for s, learner, t, th in thetas if s == sid and learner == "rrc"]
         map_ = [(t, th) for s, learner, t, th in thetas if s == sid and learner == "map"]
