@@ -6,6 +6,7 @@ Layout of ``--out DIR`` (`write_experiment`)::
     feedback_summary.parquet  mean and 95 % bootstrap CI over participants per condition × task
                               × k (`SUMMARY_SCHEMA`)
     report.md                 the paired comparison at K events and the figures
+    plots/feedback_regret.png regret against the number of feedback events, a panel per task
     plots/feedback_<task>.png regret and θ angle against the number of feedback events
     experiment.json           the conditions, participants, seed, the package versions that
                               computed the numbers and the sha256 of every file; written last
@@ -32,6 +33,7 @@ CURVES_FILE: Final = "feedback_curves.parquet"
 SUMMARY_FILE: Final = "feedback_summary.parquet"
 REPORT_FILE: Final = "report.md"
 MARKER: Final = "experiment.json"
+OVERVIEW_PLOT: Final = "plots/feedback_regret.png"
 SCORES: Final = ("regret", "theta_angle_rad")
 LABELS: Final = {"regret": "regret (cost units)", "theta_angle_rad": "angle(θ̂, θ*) (rad)"}
 
@@ -88,32 +90,49 @@ def summary_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 def feedback_plot(path: Path, task: str, summary: Sequence[Mapping[str, Any]]) -> None:
     """Regret and θ angle against the number of feedback events, one line per condition."""
     mine = [r for r in summary if r["task"] == task]
-    conditions = list(dict.fromkeys(str(r["condition"]) for r in mine))
     fig = Figure(figsize=(10.0, 3.8), dpi=100, layout="constrained")
     axes = fig.subplots(1, len(SCORES), squeeze=False)[0]
     for ax, score in zip(axes, SCORES, strict=True):
-        for i, condition in enumerate(conditions):
-            pts = [r for r in mine if r["score"] == score and r["condition"] == condition]
-            pts.sort(key=lambda r: int(r["events"]))
-            k = [int(r["events"]) for r in pts]
-            color = COLORS[i % len(COLORS)]
-            ax.plot(k, [r["mean"] for r in pts], "o-", ms=3, color=color, label=condition)
-            band = [r for r in pts if r["ci95_low"] is not None]
-            if band:
-                ax.fill_between(
-                    [int(r["events"]) for r in band],
-                    [r["ci95_low"] for r in band],
-                    [r["ci95_high"] for r in band],
-                    color=color,
-                    alpha=0.15,
-                    linewidth=0,
-                )
-        ax.set_xlabel("feedback events")
+        _curves(ax, [r for r in mine if r["score"] == score])
         ax.set_ylabel(LABELS[score])
-        ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7)
     fig.suptitle(f"{task}: learning from every kind of feedback (mean, 95 % CI over participants)")
     save_figure(fig, path)
+
+
+def overview_plot(path: Path, tasks: Sequence[str], summary: Sequence[Mapping[str, Any]]) -> None:
+    """Regret against the number of feedback events, one panel per task (the README figure)."""
+    fig = Figure(figsize=(3.6 * len(tasks) + 0.4, 3.6), dpi=100, layout="constrained")
+    axes = fig.subplots(1, len(tasks), squeeze=False)[0]
+    for ax, task in zip(axes, tasks, strict=True):
+        _curves(ax, [r for r in summary if r["task"] == task and r["score"] == "regret"])
+        ax.set_title(task)
+    axes[0].set_ylabel(LABELS["regret"])
+    axes[-1].legend(fontsize=6)
+    fig.suptitle("regret against the number of feedback events (mean, 95 % CI over participants)")
+    save_figure(fig, path)
+
+
+def _curves(ax: Any, rows: Sequence[Mapping[str, Any]]) -> None:
+    """One line (mean) and band (CI) per condition of `rows` (one task, one score)."""
+    conditions = list(dict.fromkeys(str(r["condition"]) for r in rows))
+    for i, condition in enumerate(conditions):
+        pts = sorted((r for r in rows if r["condition"] == condition), key=lambda r: r["events"])
+        color = COLORS[i % len(COLORS)]
+        k = [int(r["events"]) for r in pts]
+        ax.plot(k, [r["mean"] for r in pts], "o-", ms=3, color=color, label=condition)
+        band = [r for r in pts if r["ci95_low"] is not None]
+        if band:
+            ax.fill_between(
+                [int(r["events"]) for r in band],
+                [r["ci95_low"] for r in band],
+                [r["ci95_high"] for r in band],
+                color=color,
+                alpha=0.15,
+                linewidth=0,
+            )
+    ax.set_xlabel("feedback events")
+    ax.grid(alpha=0.3)
 
 
 def report_text(
@@ -158,7 +177,8 @@ def write_experiment(
     summary = summary_rows(rows)
     files = [write_table(out_dir, CURVES_FILE, rows, CURVES_SCHEMA)]
     files.append(write_table(out_dir, SUMMARY_FILE, summary, SUMMARY_SCHEMA))
-    plots = []
+    plots = [OVERVIEW_PLOT]
+    overview_plot(out_dir / OVERVIEW_PLOT, tasks, summary)
     for task in tasks:
         name = f"plots/feedback_{task}.png"
         feedback_plot(out_dir / name, task, summary)
@@ -173,7 +193,7 @@ def clear_experiment(out_dir: Path) -> None:
     """Remove what a previous experiment wrote into `out_dir` (only its files)."""
     for name in (CURVES_FILE, SUMMARY_FILE, REPORT_FILE, MARKER):
         (out_dir / name).unlink(missing_ok=True)
-    for plot in (out_dir / "plots").glob("feedback_*.png"):
+    for plot in (out_dir / "plots").glob("feedback_*.png"):  # the overview's name included
         plot.unlink()
 
 
