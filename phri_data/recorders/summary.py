@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -45,6 +46,7 @@ class SessionTrace:
     corrections: list[CorrectionRecord] = field(default_factory=list)
     events: list[EventRecord] = field(default_factory=list)
     _open: dict[str, Any] | None = None
+    _closed_ns: list[int] = field(default_factory=list)
 
     @classmethod
     def empty(cls, setup: SessionSetup) -> SessionTrace:
@@ -109,25 +111,16 @@ class SessionTrace:
                 ),
             )
         elif not obs.interacting and self._open is not None:
-            self._close(writer, t_ns - round(self.sample_period_s * 1e9), before)
+            self._close(writer, t_ns - round(self.sample_period_s * 1e9), t_ns)
 
-    def _close(
-        self, writer: SessionSink, t_end_ns: int, theta_at_close: Array | None = None
-    ) -> None:
-        """Log the open correction. Its theta_after is θ̂ once the learner processed it: the
-        learner's θ̂ after it observed the closing (first quiet) sample when that observe
-        changed it (``rrc`` updates there, `theta_at_close` being θ̂ before it), else the
-        last θ̂ logged (learners that update during the correction)."""
+    def _close(self, writer: SessionSink, t_end_ns: int, t_closed_ns: int) -> None:
+        """Log the open correction, ended at its last interacting sample `t_end_ns` and closed by
+        the sample at `t_closed_ns` (the first quiet one, or the session's end). Its theta_after
+        is set by `finish`: the θ̂ logged by then, once the learner processed that sample too."""
         if self._open is None:
             return
+        self._closed_ns.append(t_closed_ns)
         theta_after = self.theta[-1] if self.theta else np.zeros(0)
-        latest = self.setup.learner.theta_
-        if (
-            latest is not None
-            and theta_at_close is not None
-            and not np.array_equal(latest, theta_at_close)
-        ):
-            theta_after = np.array(latest, dtype=np.float64)
         first = self._open["first"]
         last = len(self.sample_tau) if self.sample_interacting[-1] else len(self.sample_tau) - 1
         tau = np.array(self.sample_tau[first:last]).reshape(-1, 7)
@@ -151,9 +144,21 @@ class SessionTrace:
         self._open = None
 
     def finish(self, writer: SessionSink, q_final: Array, t_end_ns: int) -> None:
-        """Close an open correction and log the end-of-session events."""
+        """Close an open correction, set every correction's theta_after and log the
+        end-of-session events.
+
+        theta_after is the last θ̂ logged at or before the sample that closed the correction:
+        a learner that updates on the first quiet sample (``rrc``) has logged its update at
+        that sample's time, one that updates during the correction (``map``) nothing since its
+        end. Read from the θ̂ history alone, so the tables regenerated from an MCAP agree."""
         if self._open is not None:
-            self._close(writer, t_end_ns)
+            self._close(writer, t_end_ns, t_end_ns)
+        times = np.asarray(self.theta_t_ns, dtype=np.int64)
+        for i, closed in enumerate(self._closed_ns):
+            j = int(np.searchsorted(times, closed, side="right")) - 1
+            if j >= 0:
+                after = np.array(self.theta[j], dtype=np.float64)
+                self.corrections[i] = dataclasses.replace(self.corrections[i], theta_after=after)
         goal_ee = self.setup.kinematics.ee_position(np.asarray(self.setup.task.goal_q_rad))
         err = float(np.linalg.norm(self.setup.kinematics.ee_position(q_final) - goal_ee))
         if err <= GOAL_TOLERANCE_M:
