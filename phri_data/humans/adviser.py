@@ -85,9 +85,11 @@ class SimulatedAdviser(Generic[State]):
 
 
 class HandsOff:
-    """The session's person on a sequential task: they advise (`SimulatedAdviser`, owned by
-    the option learner) and keep their hands off the arm, so the wrench is exactly 0. Name,
-    parameters and ``reset`` are those of the wrapped model (its participant is logged)."""
+    """The session's person when they keep their hands off the arm, so the wrench is exactly 0:
+    on a sequential task (they advise instead, `SimulatedAdviser`, owned by the option
+    learner), under a protocol without ``corrections`` (they answer comparisons, guide or stop
+    instead, `phri_data.recorders.protocol`). Name, parameters and
+    ``reset`` are those of the wrapped model (its participant is logged)."""
 
     def __init__(self, human: HumanModel) -> None:
         self.human = human
