@@ -16,13 +16,12 @@ import numpy as np
 import pytest
 from mcap.reader import NonSeekingReader, make_reader
 from mcap_ros2.decoder import DecoderFactory
+from twin_writer import twin_writer
 
 from phri_data.datasets.integrity.verify import check_session_mcap
 from phri_data.errors import RecorderError, SchemaError
 from phri_data.recorders import mcap_chunks, mcap_writer
-from phri_data.recorders.mcap_writer import SessionMcapWriter
 from phri_data.recorders.sink import write_feedback
-from phri_data.robot.description import JOINT_NAMES
 from phri_data.robot.kinematics import ArmKinematics
 from phri_data.schema.feedback import (
     EStopRecord,
@@ -62,15 +61,7 @@ def write_session(path: Path, kin: ArmKinematics, feedback: list[Feedback]) -> P
     steps have passed its feedback time (as the session loop writes them)."""
     rng = np.random.default_rng(0)
     pending = sorted(feedback, key=feedback_time_ns)
-    with SessionMcapWriter(
-        path,
-        urdf=kin.urdf,
-        joint_names=JOINT_NAMES,
-        joint_origins=kin.joint_origins,
-        metadata={"session_id": "s0"},
-        config_json=b"{}",
-        kinematics=kin,
-    ) as w:
+    with twin_writer(path, kin, {"session_id": "s0"}) as w:
         for sec in range(14):
             w.write_steps(_steps(1000 * sec, 1000, rng))
             w.write_event(EventRecord(t_ns=sec * 10**9, kind="replan", detail={"index": sec}))
@@ -163,15 +154,7 @@ def test_bad_feedback_names_the_file_and_field(
 ) -> None:
     stop = next(r for r in make_feedback() if isinstance(r, EStopRecord))
     path = tmp_path / "bad.mcap"
-    with SessionMcapWriter(
-        path,
-        urdf=kin.urdf,
-        joint_names=JOINT_NAMES,
-        joint_origins=kin.joint_origins,
-        metadata={},
-        config_json=b"{}",
-        kinematics=kin,
-    ) as w:
+    with twin_writer(path, kin) as w:
         with pytest.raises(SchemaError, match=r"bad\.mcap: EStopRecord\.reason = 'bored'"):
             w.write_estop(dataclasses.replace(stop, reason="bored"))
         w.write_estop(stop)

@@ -25,6 +25,7 @@ from mcap.reader import NonSeekingReader, make_reader
 from mcap.records import Chunk, Message, MessageIndex, SummaryOffset
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap_ros2.decoder import DecoderFactory
+from twin_writer import twin_writer
 
 from phri_data.errors import RecorderError, SchemaError
 from phri_data.recorders.mcap_writer import CHUNK_TARGET_BYTES, LIBRARY, SessionMcapWriter
@@ -83,14 +84,8 @@ class Session:
 def record(path: Path, kin: ArmKinematics, seconds: int = 3, seed: int = 0) -> Session:
     rng = np.random.default_rng(seed)
     s = Session(path, [], [], [], [], [])
-    with SessionMcapWriter(
-        path,
-        urdf=kin.urdf,
-        joint_names=JOINT_NAMES,
-        joint_origins=kin.joint_origins,
-        metadata={"session_id": "s0", "seed": str(seed), "task": "cup"},
-        config_json=b'{"task": "cup"}',
-        kinematics=kin,
+    with twin_writer(
+        path, kin, {"session_id": "s0", "seed": str(seed), "task": "cup"}, b'{"task": "cup"}'
     ) as w:
         for sec in range(seconds):
             t0 = 1000 * sec
@@ -346,15 +341,7 @@ def check_message_indexes(path: Path) -> None:
 def test_order_indexes_and_chunk_sizes(tmp_path: Path, kin: ArmKinematics) -> None:
     path = tmp_path / "big.mcap"
     rng = np.random.default_rng(3)
-    with SessionMcapWriter(
-        path,
-        urdf=kin.urdf,
-        joint_names=JOINT_NAMES,
-        joint_origins=kin.joint_origins,
-        metadata={},
-        config_json=b"{}",
-        kinematics=kin,
-    ) as w:
+    with twin_writer(path, kin) as w:
         w.write_steps(step_block(0, 6000, rng))  # one call, several chunks
         w.write_steps(step_block(6000, 5, rng))
     with path.open("rb") as f:

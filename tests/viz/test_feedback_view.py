@@ -13,12 +13,11 @@ import numpy as np
 import pytest
 from rrd_read import recording_chunks, series
 from test_layers import streams_of
+from twin_writer import twin_writer
 
 from phri_data.cli.main import main
 from phri_data.errors import ViewerError
-from phri_data.recorders.mcap_writer import SessionMcapWriter
 from phri_data.recorders.sink import write_feedback
-from phri_data.robot.description import JOINT_NAMES
 from phri_data.robot.kinematics import ArmKinematics
 from phri_data.schema.feedback import ComparisonRecord, DemonstrationRecord, EStopRecord
 from phri_data.schema.records import PlanRecord, StepBlock
@@ -105,15 +104,7 @@ def write_session(path: Path, kin: ArmKinematics, with_feedback: bool) -> Path:
     t = np.arange(q.shape[0], dtype=np.int64) * 1_000_000
     zeros7 = np.zeros_like(q)
     facts = {"session_id": path.stem, "task": "cup", "source": "simulation", "duration_s": "3.0"}
-    with SessionMcapWriter(
-        path,
-        urdf=kin.urdf,
-        joint_names=JOINT_NAMES,
-        joint_origins=kin.joint_origins,
-        metadata=facts,
-        config_json=b"{}",
-        kinematics=kin,
-    ) as w:
+    with twin_writer(path, kin, facts) as w:
         plan_q = q[::300]
         w.write_plan(
             PlanRecord(
