@@ -29,11 +29,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from phri_data import metrics
-from phri_data.errors import EvaluationError
+from phri_data.errors import ConfigError, EvaluationError
 from phri_data.evaluators.outputs import check_fresh_out_dir
 from phri_data.evaluators.replay import memoized_full_plans
 from phri_data.executors import MAX_JOBS, make_executor
-from phri_data.recorders.config import RecordConfig, check_count, check_duration
+from phri_data.recorders.config import (
+    RecordConfig,
+    SessionConfig,
+    check_count,
+    check_duration,
+    simulated_participant,
+)
 from phri_data.recorders.limits import MAX_FEEDBACK_EVENTS, MAX_SEED, MAX_SESSIONS
 from phri_data.recorders.protocol_spec import MAX_QUERIES
 from phri_data.schema.feedback import feedback_kind, feedback_time_ns
@@ -71,14 +77,10 @@ def default_conditions(queries: int) -> tuple[Condition, ...]:
 
 @dataclass(frozen=True)
 class ExperimentJob:
-    """One participant (session `index` of `seed`) of `task` under `condition`."""
+    """One participant's session (`config`, its protocol and learner those of `condition`)."""
 
     condition: Condition
-    task: str
-    human: str
-    seed: int
-    index: int
-    duration_s: float | None = None
+    config: SessionConfig
 
 
 CURVE_COLUMNS: Final = (
@@ -104,31 +106,41 @@ def jobs_for(
     human: str,
     duration_s: float | None = None,
 ) -> list[ExperimentJob]:
-    """Every condition × task × participant, condition-major."""
-    return [
-        ExperimentJob(cond, task, human, seed, i, duration_s)
-        for cond in conditions
-        for task in tasks
-        for i in range(participants)
-    ]
+    """Every condition × task × participant, condition-major; a bad task, protocol or learner
+    setting is a `PhriDataError` naming it, before any session runs."""
+    from phri_data.learners.factory import make_learner
+    from phri_data.tasks import TASKS
+
+    for task in tasks:
+        kind = TASKS.get(task).kind
+        if kind != "objective":
+            raise ConfigError(
+                f"--tasks {task!r}: a {kind} task; the experiment runs on objective tasks "
+                "(phri list tasks: cup, table, laptop, ...)"
+            )
+    jobs = []
+    for cond in conditions:
+        make_learner(cond.learner, dict(cond.learner_params))  # checks its settings
+        for task in tasks:
+            record = RecordConfig(
+                task=task,
+                learner=cond.learner,
+                human=human,
+                sessions=participants,
+                seed=seed,
+                duration_s=duration_s,
+                learner_params=dict(cond.learner_params),
+                protocol=cond.protocol,
+            )
+            jobs += [ExperimentJob(cond, config) for config in record.session_configs()]
+    return jobs
 
 
 def session_curve(job: ExperimentJob) -> list[dict[str, Any]]:
     """Run `job`'s session closed loop and score θ̂ after each of its feedback events."""
     from phri_data.recorders.session import run_session
 
-    cond = job.condition
-    record = RecordConfig(
-        task=job.task,
-        learner=cond.learner,
-        human=job.human,
-        sessions=job.index + 1,
-        seed=job.seed,
-        duration_s=job.duration_s,
-        learner_params=dict(cond.learner_params),
-        protocol=cond.protocol,
-    )
-    config = record.session_configs()[job.index]
+    config = job.config
     run = run_session(config, None)
     if run.trace is None:
         raise EvaluationError(f"session {config.session_id}: the simulation produced no trace")
@@ -140,15 +152,15 @@ def session_curve(job: ExperimentJob) -> list[dict[str, Any]]:
     context = memoized_full_plans(run.setup.context)
     theta_star = np.asarray(run.setup.task.theta_star, dtype=np.float64)
     phi_opt = context.features(run.setup.optimal.waypoints_rad)
-    participant = f"{job.human}-s{job.seed}-p{job.index:04d}"
+    participant = simulated_participant(config)
     rows = []
     for k, theta in enumerate(thetas):
         plan = context.plan(theta, None, 0.0)
         t_ns, kind = events[k - 1] if k else (0, "")
         rows.append(
             {
-                "condition": cond.name,
-                "task": job.task,
+                "condition": job.condition.name,
+                "task": config.task,
                 "participant": participant,
                 "events": k,
                 "kind": kind,
@@ -179,10 +191,11 @@ def _estimates_after(
 def per_event_rows(rows: Sequence[dict[str, Any]], max_events: int) -> list[dict[str, Any]]:
     """`rows` with every participant's curve carried forward (their last θ̂) to `max_events`
     and cut there; carried rows have kind "" and the last event's time."""
+    curves: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
+    for row in rows:
+        curves.setdefault((row["condition"], row["task"], row["participant"]), []).append(row)
     out: list[dict[str, Any]] = []
-    keys = dict.fromkeys((r["condition"], r["task"], r["participant"]) for r in rows)
-    for key in keys:
-        mine = [r for r in rows if (r["condition"], r["task"], r["participant"]) == key]
+    for mine in curves.values():
         mine = sorted(mine, key=lambda r: int(r["events"]))[: max_events + 1]
         last = mine[-1]
         mine += [{**last, "events": k, "kind": ""} for k in range(len(mine), max_events + 1)]
@@ -220,7 +233,6 @@ def run_experiment(
     previous experiment). The first condition is the paired tests' baseline."""
     from phri_data.evaluators.feedback_report import MARKER, clear_experiment, write_experiment
     from phri_data.humans import HUMANS
-    from phri_data.tasks import TASKS
 
     check_count("participants", participants, 1, MAX_SESSIONS)
     check_count("queries", queries, 1, MAX_QUERIES)
@@ -230,13 +242,11 @@ def run_experiment(
     if duration_s is not None:
         check_duration("duration", duration_s)
     chosen = tuple(conditions) if conditions is not None else default_conditions(queries)
-    for task in tasks:
-        TASKS.get(task)  # an unknown task: a ConfigError naming it, before any work
     HUMANS.get(human)
-    out = Path(out_dir)
-    check_fresh_out_dir(out, overwrite, MARKER, "experiment")
     plan = jobs_for(chosen, tasks, participants, seed, human, duration_s)
     runner = make_executor(executor, jobs)
+    out = Path(out_dir)
+    check_fresh_out_dir(out, overwrite, MARKER, "experiment")
     rows: list[dict[str, Any]] = []
     if progress:
         progress(0, len(plan))

@@ -102,6 +102,7 @@ def test_a_second_run_refuses_the_folder_unless_overwrite(experiment: Path) -> N
     ("args", "named"),
     [
         (["--tasks", "cupp"], "cupp"),
+        (["--tasks", "transport"], "transport"),
         (["--participants", "0"], "--participants"),
         (["--human", "nobody"], "nobody"),
         (["--max-events", "0"], "--max-events"),
