@@ -131,11 +131,11 @@ class QmdpLearner:
         """Episode 0 starts from the prior; a later episode from the belief the last one ended
         with (its E_b[θ] planned)."""
         free = free_weights(context)
-        grid, prior = self._grid_and_prior(context, free)
+        grid, prior = theta_grid(context, free, self.n_grid, self.name)
         self._context = context
         self._free = free
         self.theta_grid_ = grid
-        self.beta_ = self._betas(context, free)
+        self.beta_ = correction_betas(context, free, self.beta)
         theta = self.theta_
         if context.episode == 0 or self.belief_ is None or theta is None:
             self.belief_ = prior
@@ -197,47 +197,6 @@ class QmdpLearner:
             "n_updates": self.n_updates_,
         }
 
-    def _grid_and_prior(
-        self, context: LearnerContext, free: NDArray[np.bool_]
-    ) -> tuple[Array, Array]:
-        """Weight grid (G, F) (module doc) and the point-mass prior (G,) at θ0."""
-        theta0 = np.asarray(context.theta0, dtype=np.float64)
-        theta_max = np.asarray(context.theta_max, dtype=np.float64)
-        axes = []
-        for i, name in enumerate(context.feature_names):
-            if not free[i]:
-                axes.append(np.array([theta0[i]]))
-                continue
-            if not (np.isfinite(theta_max[i]) and 0.0 <= theta0[i] <= theta_max[i]):
-                raise LearnerError(
-                    f"{self.name}: task {context.task_name!r} weight {name!r} needs "
-                    f"0 <= theta0 <= theta_max, got theta0 = {theta0[i]}, "
-                    f"theta_max = {theta_max[i]}"
-                )
-            axes.append(
-                np.unique(np.append(np.linspace(0.0, theta_max[i], self.n_grid), theta0[i]))
-            )
-        size = int(np.prod([len(a) for a in axes]))
-        if size > MAX_GRID_POINTS:
-            raise LearnerError(
-                f"{self.name}: belief grid of {size} points for task {context.task_name!r} "
-                f"exceeds {MAX_GRID_POINTS}; lower n_grid (got {self.n_grid})"
-            )
-        mesh = np.meshgrid(*axes, indexing="ij")
-        grid = np.stack([m.ravel() for m in mesh], axis=1).astype(np.float64)
-        prior = np.all(grid == theta0[None, :], axis=1).astype(np.float64)
-        return grid, prior / np.sum(prior)
-
-    def _betas(self, context: LearnerContext, free: NDArray[np.bool_]) -> Array:
-        """β (F,): the constructor's scalar, or 12 α_i / θ_max,i² (module doc); 0 if fixed."""
-        theta_max = np.asarray(context.theta_max, dtype=np.float64)
-        gain = np.abs(np.asarray(context.update_gain, dtype=np.float64))
-        usable = free & (theta_max > 0.0)
-        if self.beta is not None:
-            return np.where(usable, self.beta, 0.0)
-        safe_max = np.where(usable, theta_max, 1.0)
-        return np.where(usable, 12.0 * gain / safe_max**2, 0.0)
-
     def _expected(self, context: LearnerContext) -> Array:
         """E_b[θ] (F,), fixed weights exactly θ0, clipped to [0, θ_max] against round-off."""
         _, _, belief, grid = self._require()
@@ -245,12 +204,7 @@ class QmdpLearner:
         return np.asarray(np.clip(mean, 0.0, context.theta_max), dtype=np.float64)
 
     def _moved(self, context: LearnerContext) -> bool:
-        """Whether E_b[θ] left the replan tolerance around the weights of the current plan."""
-        if self.theta_ is None or self.theta_planned_ is None:
-            return True
-        scale = np.where(context.theta_max > 0.0, context.theta_max, 1.0)
-        change = np.abs(self.theta_ - self.theta_planned_) / scale
-        return bool(np.max(change) > self.replan_tol)
+        return replan_needed(self.theta_, self.theta_planned_, context.theta_max, self.replan_tol)
 
     def _require(self) -> tuple[LearnerContext, Trajectory, Array, Array]:
         if (
@@ -267,6 +221,60 @@ class QmdpLearner:
         if self.beta_ is None or self._free is None:
             raise LearnerError(f"learner {self.name!r} used before reset()")
         return self.beta_, self._free
+
+
+def theta_grid(
+    context: LearnerContext, free: NDArray[np.bool_], n_grid: int, learner: str
+) -> tuple[Array, Array]:
+    """Weight grid (G, F) (module doc) and the point-mass prior (G,) at θ0, of the grid
+    learners (`qmdp`, `rrc`); errors name `learner`."""
+    theta0 = np.asarray(context.theta0, dtype=np.float64)
+    theta_max = np.asarray(context.theta_max, dtype=np.float64)
+    axes = []
+    for i, name in enumerate(context.feature_names):
+        if not free[i]:
+            axes.append(np.array([theta0[i]]))
+            continue
+        if not (np.isfinite(theta_max[i]) and 0.0 <= theta0[i] <= theta_max[i]):
+            raise LearnerError(
+                f"{learner}: task {context.task_name!r} weight {name!r} needs "
+                f"0 <= theta0 <= theta_max, got theta0 = {theta0[i]}, "
+                f"theta_max = {theta_max[i]}"
+            )
+        axes.append(np.unique(np.append(np.linspace(0.0, theta_max[i], n_grid), theta0[i])))
+    size = int(np.prod([len(a) for a in axes]))
+    if size > MAX_GRID_POINTS:
+        raise LearnerError(
+            f"{learner}: belief grid of {size} points for task {context.task_name!r} "
+            f"exceeds {MAX_GRID_POINTS}; lower n_grid (got {n_grid})"
+        )
+    mesh = np.meshgrid(*axes, indexing="ij")
+    grid = np.stack([m.ravel() for m in mesh], axis=1).astype(np.float64)
+    prior = np.all(grid == theta0[None, :], axis=1).astype(np.float64)
+    return grid, prior / np.sum(prior)
+
+
+def correction_betas(context: LearnerContext, free: NDArray[np.bool_], beta: float | None) -> Array:
+    """β (F,) of corrections: `beta` for every free weight, or (None) 12 α_i / θ_max,i²
+    (module doc); 0 for fixed weights and weights with θ_max = 0."""
+    theta_max = np.asarray(context.theta_max, dtype=np.float64)
+    gain = np.abs(np.asarray(context.update_gain, dtype=np.float64))
+    usable = free & (theta_max > 0.0)
+    if beta is not None:
+        return np.where(usable, beta, 0.0)
+    safe_max = np.where(usable, theta_max, 1.0)
+    return np.where(usable, 12.0 * gain / safe_max**2, 0.0)
+
+
+def replan_needed(
+    theta: Array | None, theta_planned: Array | None, theta_max: Array, tol: float
+) -> bool:
+    """Whether θ̂ left the replan tolerance (a fraction of each weight's range θ_max) around
+    the weights of the current plan (always, before the first plan)."""
+    if theta is None or theta_planned is None:
+        return True
+    scale = np.where(theta_max > 0.0, theta_max, 1.0)
+    return bool(np.max(np.abs(theta - theta_planned) / scale) > tol)
 
 
 def _as_list(values: Array | None) -> list[float] | None:

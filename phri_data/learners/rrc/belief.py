@@ -16,10 +16,9 @@ from typing import Final
 import numpy as np
 from numpy.typing import NDArray
 
-from phri_data.errors import LearnerError
 from phri_data.learners.base import Array, LearnerContext
 from phri_data.learners.onefeat import free_weights
-from phri_data.learners.qmdp import MAX_GRID_POINTS, QmdpLearner
+from phri_data.learners.qmdp import theta_grid
 
 PRIORS: Final = ("point-mass", "uniform")
 """Priors over the grid: qmdp's point mass at θ0, or uniform (APReL's)."""
@@ -70,14 +69,9 @@ def grid_belief(
     context: LearnerContext, n_grid: int, prior: str = "point-mass", learner: str = "rrc"
 ) -> GridBelief:
     """The prior belief of `context`'s task on qmdp's grid (module doc); a grid of more than
-    qmdp's `MAX_GRID_POINTS` is a `LearnerError` naming `learner` and n_grid."""
+    qmdp's `MAX_GRID_POINTS`, or θ0 outside [0, θ_max], is a `LearnerError` naming
+    `learner`."""
     free = free_weights(context)
-    size = (n_grid + 1) ** int(np.count_nonzero(free))
-    if size > MAX_GRID_POINTS:
-        raise LearnerError(
-            f"{learner}: belief grid of up to {size} points for task {context.task_name!r} "
-            f"exceeds {MAX_GRID_POINTS}; lower n_grid (got {n_grid})"
-        )
-    support, point_mass = QmdpLearner(n_grid=n_grid)._grid_and_prior(context, free)
+    support, point_mass = theta_grid(context, free, n_grid, learner)
     uniform = np.full(len(support), 1.0 / len(support))
     return GridBelief(support, uniform if prior == "uniform" else point_mass, free)

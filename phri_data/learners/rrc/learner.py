@@ -33,7 +33,13 @@ import numpy as np
 
 from phri_data.errors import LearnerError
 from phri_data.learners.base import Array, LearnerContext, Observation
-from phri_data.learners.qmdp import DEFAULT_N_GRID, DEFAULT_REPLAN_TOL, DEFAULT_SWITCH_PROB
+from phri_data.learners.qmdp import (
+    DEFAULT_N_GRID,
+    DEFAULT_REPLAN_TOL,
+    DEFAULT_SWITCH_PROB,
+    correction_betas,
+    replan_needed,
+)
 from phri_data.learners.rrc import grounding, likelihood
 from phri_data.learners.rrc.belief import GridBelief, grid_belief
 from phri_data.learners.rrc.query import CandidatePlans, candidate_indices, select_pair
@@ -45,7 +51,6 @@ from phri_data.learners.rrc.settings import (
     DEFAULT_N_CANDIDATES,
     DEFAULT_N_SAMPLES,
     check_settings,
-    correction_betas,
 )
 from phri_data.planning.trajectory import Trajectory
 from phri_data.schema.feedback import (
@@ -64,11 +69,11 @@ class RRCLearner:
     """Reward-rational choice learner (see module doc).
 
     Learned state: ``belief_`` (`GridBelief`: support (G, F), probabilities (G,)); ``theta_``
-    (F,) its mean; ``theta_planned_`` (F,) the weights of the current plan; ``beta_`` per kind
-    (the correction's (F,), the others scalars); ``n_updates_`` per feedback kind;
-    ``plan_version_``; ``deformed_`` (ξ_H of the last correction sample, None once another
-    kind of feedback updated the belief); ``last_query_`` (the
-    last comparison asked: candidate grid indices, the pair, its kind).
+    (F,) its mean; ``theta_planned_`` (F,) the weights of the current plan;
+    ``beta_correction_`` (F,) the corrections' β (the other kinds' scalar βs are in
+    ``settings``); ``n_updates_`` per feedback kind; ``plan_version_``; ``deformed_`` (ξ_H of
+    the last correction sample, None once another kind of feedback updated the belief);
+    ``last_query_`` (the last comparison asked: candidate grid indices, the pair, its kind).
     """
 
     name = "rrc"
@@ -311,19 +316,13 @@ class RRCLearner:
         if kind != "correction":
             self.deformed_ = None  # the new plan is not a correction's (the recorder logs it)
         self.theta_ = self.belief_.mean(context.theta0, context.theta_max)
-        if not self._moved(context):
+        if not replan_needed(
+            self.theta_, self.theta_planned_, context.theta_max, self.settings["replan_tol"]
+        ):
             return
         self._plan = context.plan(self.theta_, q_rad, t_s, plan)
         self.theta_planned_ = self.theta_.copy()
         self.plan_version_ += 1
-
-    def _moved(self, context: LearnerContext) -> bool:
-        """Whether the mean left the replan tolerance around the current plan's weights."""
-        if self.theta_ is None or self.theta_planned_ is None:
-            return True
-        scale = np.where(context.theta_max > 0.0, context.theta_max, 1.0)
-        change = np.abs(self.theta_ - self.theta_planned_) / scale
-        return bool(np.max(change) > self.settings["replan_tol"])
 
     def _require(self) -> tuple[LearnerContext, Trajectory]:
         if self._context is None or self._plan is None:

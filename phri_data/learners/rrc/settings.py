@@ -33,11 +33,7 @@ from __future__ import annotations
 import math
 from typing import Final
 
-import numpy as np
-from numpy.typing import NDArray
-
 from phri_data.errors import LearnerError
-from phri_data.learners.base import LearnerContext
 from phri_data.learners.map_update import check_deformation_settings
 from phri_data.learners.qmdp import MAX_BETA, MAX_GRID_POINTS
 from phri_data.learners.rrc.belief import PRIORS
@@ -51,7 +47,8 @@ DEFAULT_N_SAMPLES: Final = 64
 DEFAULT_N_CANDIDATES: Final = 6
 DEFAULT_DEMO_STEP_RAD: Final = 0.1
 MAX_N_SAMPLES: Final = 10_000
-"""Largest C per correction sample: each alternative is one deformation and one Φ."""
+"""Largest C of one correction or demonstration: each alternative is one deformation and
+one Φ."""
 MAX_DEMO_STEP_RAD: Final = math.pi
 
 
@@ -62,19 +59,6 @@ def check_beta(name: str, value: object, optional: bool = False) -> None:
     if not (is_number(value) and 0 < value <= MAX_BETA):  # type: ignore[operator]
         allowed = " (or None)" if optional else ""
         raise LearnerError(f"rrc: {name} must be in (0, {MAX_BETA:g}]{allowed}, got {value!r}")
-
-
-def correction_betas(
-    context: LearnerContext, free: NDArray[np.bool_], beta: float | None
-) -> NDArray[np.float64]:
-    """β (F,) of corrections: `beta` for every free weight, or (None) qmdp's 12 α_i / θ_max,i²;
-    0 for fixed weights and weights with θ_max = 0."""
-    theta_max = np.asarray(context.theta_max, dtype=np.float64)
-    usable = free & (theta_max > 0.0)
-    if beta is not None:
-        return np.where(usable, float(beta), 0.0)
-    gain = np.abs(np.asarray(context.update_gain, dtype=np.float64))
-    return np.where(usable, 12.0 * gain / np.where(usable, theta_max, 1.0) ** 2, 0.0)
 
 
 def check_settings(
