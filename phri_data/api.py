@@ -208,7 +208,7 @@ def feedback_experiment(
     queries: int = 8,
     max_events: int = 10,
     seed: int = 0,
-    human: str = "corl2017",
+    human: str | None = None,
     duration_s: float | None = None,
     jobs: int = 1,
     executor: str = "process",
@@ -219,7 +219,8 @@ def feedback_experiment(
     `phri_data.evaluators.feedback_experiment` (corrections, comparisons, e-stops; paired
     participants), as ``phri experiment``: writes `out`/feedback_curves.parquet,
     feedback_summary.parquet, report.md, plots/ and experiment.json; ``result.rows`` holds the
-    per-participant curves."""
+    per-participant curves. human: the simulated participants' model (None: the
+    experiment's ``corl2017``)."""
     from phri_data.evaluators.feedback_experiment import run_experiment
 
     return run_experiment(

@@ -103,21 +103,14 @@ def evaluate(
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
     from phri_data.api import evaluate as run_evaluation
-    from phri_data.cli.progress import progress_bar
-    from phri_data.evaluators.evaluate import ProgressCallback, check_learners
+    from phri_data.cli.progress import deferred_progress_bar
+    from phri_data.evaluators.evaluate import check_learners
 
     names = check_learners(learners.split(","))
     params = parse_learner_params(learner_param, combine, names)
     with ExitStack() as stack:
-        bars: list[ProgressCallback] = []
-
-        def callback(done: int, total: int) -> None:
-            # the bar starts with the first job, after every input check has passed
-            if not bars:
-                desc = f"evaluating {','.join(names)} ({mode})"
-                bars.append(stack.enter_context(progress_bar(desc, enabled=not quiet)))
-            bars[0](done, total)
-
+        desc = f"evaluating {','.join(names)} ({mode})"
+        callback = deferred_progress_bar(stack, desc, enabled=not quiet)
         result = run_evaluation(
             dataset,
             names,

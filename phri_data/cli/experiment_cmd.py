@@ -15,7 +15,7 @@ HELP = """Learning from every kind of feedback (docs/feedback.md): run every con
 
 Conditions: corrections only (map, qmdp, rrc); comparisons only (rrc with random and with active, information-gain queries); corrections then comparisons (rrc); corrections with e-stops when the arm enters the task's keep-out zone (rrc). The first, map on corrections, is the paired tests' baseline.
 
-Writes DIR/feedback_curves.parquet, feedback_summary.parquet, report.md, plots/feedback_<task>.png and experiment.json.
+Writes DIR/feedback_curves.parquet, feedback_summary.parquet, report.md, plots/feedback_regret.png (a regret panel per task), plots/feedback_<task>.png and experiment.json.
 
 Example:
 
@@ -43,25 +43,23 @@ def experiment(
         help=f"Session length in s, 0 < T ≤ {MAX_DURATION_S:g} in whole 0.1 s blocks "
         "(default: each task's own, 15 s for the study tasks).",
     ),
-    human: str = typer.Option("corl2017", help="Simulated human model (phri list humans)."),
+    human: str | None = typer.Option(
+        None,
+        help="Simulated human model (phri list humans); default corl2017, fitted to the "
+        "CoRL 2017 participants.",
+    ),
     jobs: int = typer.Option(1, help=f"Sessions run in parallel, 1 ≤ J ≤ {MAX_JOBS}."),
     executor: str = typer.Option("process", help="process or ray."),
     overwrite: bool = typer.Option(False, help="Replace a previous experiment at --out."),
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
-    from phri_data.api import ProgressCallback, feedback_experiment
-    from phri_data.cli.progress import progress_bar
+    from phri_data.api import feedback_experiment
+    from phri_data.cli.progress import deferred_progress_bar
 
     names = [t.strip() for t in tasks.split(",") if t.strip()]
     with ExitStack() as stack:
-        bars: list[ProgressCallback] = []
-
-        def callback(done: int, total: int) -> None:
-            if not bars:  # the bar starts with the first session, after the input checks
-                desc = f"feedback experiment ({','.join(names)})"
-                bars.append(stack.enter_context(progress_bar(desc, enabled=not quiet)))
-            bars[0](done, total)
-
+        desc = f"feedback experiment ({','.join(names)})"
+        callback = deferred_progress_bar(stack, desc, enabled=not quiet)
         result = feedback_experiment(
             out,
             tasks=names,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -32,3 +32,16 @@ def progress_bar(description: str, enabled: bool = True) -> Iterator[ProgressCal
             bar.update(task_id, completed=done, total=total)
 
         yield update
+
+
+def deferred_progress_bar(stack: ExitStack, description: str, enabled: bool) -> ProgressCallback:
+    """A ``callback(done, total)`` whose bar (entered on `stack`) starts at its first call:
+    after the command's input checks, so a refused input prints its error line alone."""
+    bars: list[ProgressCallback] = []
+
+    def callback(done: int, total: int) -> None:
+        if not bars:
+            bars.append(stack.enter_context(progress_bar(description, enabled=enabled)))
+        bars[0](done, total)
+
+    return callback

@@ -55,6 +55,7 @@ from phri_data.evaluators.tables import (
 from phri_data.evaluators.twins import render_twins, twin_rows
 from phri_data.executors import make_executor
 from phri_data.metrics import METRIC_COLUMNS
+from phri_data.registry import Registry
 
 ProgressCallback = Callable[[int, int], None]
 BASELINE = "none"
@@ -156,18 +157,25 @@ def check_learners(learners: Sequence[str]) -> tuple[str, ...]:
     """Validated learner names, in the given order (unknown -> error listing valid ones)."""
     from phri_data.learners import LEARNERS
 
-    names = tuple(n.strip() for n in learners if n.strip())
-    if not names:
-        raise EvaluationError(f"--learners: give at least one; valid: {', '.join(LEARNERS)}")
-    for name in names:
-        if name not in LEARNERS:
-            raise EvaluationError(
-                f"--learners: unknown learner {name!r}; valid: {', '.join(LEARNERS.names())}"
-            )
-    dupes = sorted({n for n in names if names.count(n) > 1})
+    return check_names("--learners", learners, LEARNERS, "learner")
+
+
+def check_names(
+    flag: str, names: Sequence[str], registry: Registry[Any], what: str
+) -> tuple[str, ...]:
+    """`names` stripped, in order: at least one, each registered, none twice; else a one-line
+    EvaluationError naming `flag` and the valid names."""
+    chosen = tuple(n.strip() for n in names if n.strip())
+    valid = ", ".join(registry.names())
+    if not chosen:
+        raise EvaluationError(f"{flag}: give at least one; valid: {valid}")
+    for name in chosen:
+        if name not in registry:
+            raise EvaluationError(f"{flag}: unknown {what} {name!r}; valid: {valid}")
+    dupes = sorted({n for n in chosen if chosen.count(n) > 1})
     if dupes:
-        raise EvaluationError(f"--learners: {dupes} given more than once")
-    return names
+        raise EvaluationError(f"{flag}: {dupes} given more than once")
+    return chosen
 
 
 def check_profile(profile: str | None, mode: str) -> None:

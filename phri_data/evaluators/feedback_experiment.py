@@ -46,6 +46,8 @@ from phri_data.schema.feedback import feedback_kind, feedback_time_ns
 
 Array = NDArray[np.float64]
 ProgressCallback = Callable[[int, int], None]
+DEFAULT_HUMAN: Final = "corl2017"
+"""The experiment's simulated participants: the human fitted to the CoRL 2017 study."""
 
 
 @dataclass(frozen=True)
@@ -149,6 +151,11 @@ def session_curve(job: ExperimentJob) -> list[dict[str, Any]]:
         + [(feedback_time_ns(r), feedback_kind(r)) for r in run.feedback]
     )
     thetas = _estimates_after(run.trace.theta_t_ns, run.trace.theta, [t for t, _ in events])
+    if not thetas:
+        raise EvaluationError(
+            f"condition {job.condition.name!r}: learner {config.learner!r} keeps no weight "
+            "estimate to score"
+        )
     context = memoized_full_plans(run.setup.context)
     theta_star = np.asarray(run.setup.task.theta_star, dtype=np.float64)
     phi_opt = context.features(run.setup.optimal.waypoints_rad)
@@ -176,9 +183,9 @@ def _estimates_after(
     change_t_ns: Sequence[int], theta: Sequence[Array], event_t_ns: Sequence[int]
 ) -> list[Array]:
     """θ̂ in force before the first event starts, then after each event (before the next one
-    starts, `event_t_ns` sorted)."""
+    starts, `event_t_ns` sorted); an empty θ̂ history (a learner without weights) is ``[]``."""
     if not theta or any(th.size == 0 for th in theta):
-        raise EvaluationError("the condition's learner keeps no weight estimate")
+        return []
     change = np.asarray(change_t_ns, dtype=np.int64)
     bounds = [*event_t_ns, None]
     out = []
@@ -220,7 +227,7 @@ def run_experiment(
     queries: int = 8,
     max_events: int = 10,
     seed: int = 0,
-    human: str = "rational",
+    human: str | None = None,
     conditions: Sequence[Condition] | None = None,
     duration_s: float | None = None,
     jobs: int = 1,
@@ -230,10 +237,15 @@ def run_experiment(
 ) -> ExperimentResult:
     """Run every condition × task × participant closed loop and write the outputs of
     `phri_data.evaluators.feedback_report` into `out_dir` (new, empty, or with ``overwrite`` a
-    previous experiment). The first condition is the paired tests' baseline."""
+    previous experiment). The first condition is the paired tests' baseline; human: the
+    participants' model (None: `DEFAULT_HUMAN`)."""
+    from phri_data.evaluators.evaluate import check_names
     from phri_data.evaluators.feedback_report import MARKER, clear_experiment, write_experiment
     from phri_data.humans import HUMANS
+    from phri_data.tasks import TASKS
 
+    tasks = check_names("--tasks", tasks, TASKS, "task")
+    human = DEFAULT_HUMAN if human is None else human
     check_count("participants", participants, 1, MAX_SESSIONS)
     check_count("queries", queries, 1, MAX_QUERIES)
     check_count("max-events", max_events, 1, MAX_FEEDBACK_EVENTS)
@@ -263,6 +275,8 @@ def run_experiment(
         "participants": participants,
         "seed": seed,
         "human": human,
+        "duration_s": duration_s,
+        "queries": queries,
         "max_events": max_events,
         "conditions": [dataclasses.asdict(c) for c in chosen],
     }

@@ -78,7 +78,8 @@ def test_feedback_lowers_regret(experiment: Path) -> None:
 
 def test_outputs_and_their_hashes(experiment: Path) -> None:
     facts = json.loads((experiment / "experiment.json").read_text())
-    assert facts["participants"] == 2 and facts["tasks"] == ["cup"]
+    assert facts["participants"] == 2 and facts["tasks"] == ["cup"] and facts["queries"] == QUERIES
+    assert facts["human"] == "corl2017" and facts["duration_s"] is None
     assert len(facts["conditions"]) == 7
     for rel, digest in facts["files"].items():
         assert sha256_file(experiment / rel) == digest
@@ -103,6 +104,8 @@ def test_a_second_run_refuses_the_folder_unless_overwrite(experiment: Path) -> N
     [
         (["--tasks", "cupp"], "cupp"),
         (["--tasks", "transport"], "transport"),
+        (["--tasks", ","], "--tasks"),
+        (["--tasks", "cup,cup"], "more than once"),
         (["--participants", "0"], "--participants"),
         (["--human", "nobody"], "nobody"),
         (["--max-events", "0"], "--max-events"),
