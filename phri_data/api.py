@@ -103,6 +103,8 @@ def record_config(
     profile: str = "",
     arm: str = "",
     episodes: int = 1,
+    protocol: str = "corrections",
+    teacher_params: Mapping[str, float] | None = None,
 ) -> RecordConfig:
     """The checked recording plan of ``phri record`` (the options of the same names).
 
@@ -112,7 +114,9 @@ def record_config(
     settings as text, e.g. ``{"mu": "0.004"}``; duration_s: simulated seconds per session in
     whole 0.1 s blocks (None: the task's own); profile / arm: "" for the task's study robot's;
     episodes: K > 1 makes each session a campaign of K episodes with the same participant, the
-    learner's learnt state carried from one to the next.
+    learner's learnt state carried from one to the next; protocol: the session protocol
+    (``corrections+comparisons:3``, docs/simulation.md#session-protocols) and teacher_params
+    its simulated teacher's overrides (`phri_data.humans.teacher.TeacherParams` fields).
     """
     model, overrides = _resolve_human(
         human,
@@ -134,6 +138,8 @@ def record_config(
         profile=profile,
         arm=arm,
         episodes=episodes,
+        protocol=protocol,
+        teacher_params=dict(teacher_params or {}),
     )
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from pathlib import Path
 
@@ -180,11 +179,9 @@ def record(
         profile=profile,
         arm=arm,
         episodes=episodes,
+        protocol=protocol,
+        teacher_params=parse_teacher_params(teacher_param),
     )
-    config = dataclasses.replace(
-        config, protocol=protocol, teacher_params=parse_teacher_params(teacher_param)
-    )
-    config.session_configs()  # a protocol the task cannot run fails before the progress bar
     make_executor(executor, jobs)  # a bad --executor / --jobs fails before the progress bar
     with progress_bar(f"recording {task}/{learner}", enabled=not quiet) as callback:
         result = record_sessions(

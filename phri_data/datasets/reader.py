@@ -40,6 +40,7 @@ from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any, Final
 
 import numpy as np
@@ -55,7 +56,7 @@ from phri_data.datasets.integrity.checks import (
 )
 from phri_data.errors import ConfigError, DatasetError, PhriDataError
 from phri_data.recorders.config import SessionConfig, session_config_from_dict
-from phri_data.schema.feedback import Feedback, feedback_kind, feedback_time_ns
+from phri_data.schema.feedback import Feedback, feedback_order
 from phri_data.schema.records import StepBlock
 from phri_data.store.dataset_tables import SESSIONS_TABLE
 from phri_data.store.feedback_tables import FEEDBACK_TABLES, empty_table, read_feedback_table
@@ -215,21 +216,23 @@ class Dataset:
         the session gave them, ordered by `feedback_time_ns` (ties: comparison, demonstration,
         e-stop)."""
         self.session(session_id)
-        return self.feedback_by_session().get(session_id, [])
+        return list(self.feedback_by_session().get(session_id, ()))
 
-    def feedback_by_session(self) -> dict[str, list[Feedback]]:
+    def feedback_by_session(self) -> Mapping[str, tuple[Feedback, ...]]:
         """Every session's feedback records (session id -> records in `feedback`'s order),
-        from one read of each feedback table; sessions without feedback are absent."""
+        from one read of each feedback table, kept; sessions without feedback are absent."""
+        return self._feedback_by_session
+
+    @cached_property
+    def _feedback_by_session(self) -> Mapping[str, tuple[Feedback, ...]]:
         found: dict[str, list[Feedback]] = {}
         for kind, table in FEEDBACK_TABLES.items():
             if table.rel in self.manifest.files:
                 for sid, rec in read_feedback_table(self.file(table.rel), kind, missing_ok=False):
                     found.setdefault(sid, []).append(rec)
-        order = list(FEEDBACK_TABLES)
-        return {
-            sid: sorted(recs, key=lambda r: (feedback_time_ns(r), order.index(feedback_kind(r))))
-            for sid, recs in found.items()
-        }
+        return MappingProxyType(
+            {sid: tuple(sorted(recs, key=feedback_order)) for sid, recs in found.items()}
+        )
 
     def with_configs(self, configs: Mapping[str, str]) -> Dataset:
         """The same dataset with the ``config_json`` of some sessions replaced (session id ->

@@ -131,6 +131,10 @@ class RecordConfig:
         spec = parse_protocol(self.protocol)
         object.__setattr__(self, "protocol", spec.name)
         check_teacher_params(spec, self.teacher_params)
+        if not spec.is_default:
+            from phri_data.tasks import TASKS
+
+            check_protocol_task(spec, TASKS.get(self.task), self.duration_s)
 
     def session_configs(self) -> list[SessionConfig]:
         """One SessionConfig per session (per episode of each campaign), in recording order."""
@@ -139,7 +143,6 @@ class RecordConfig:
 
         overrides = tuple(sorted(self.human_overrides.items()))
         task = TASKS.get(self.task)
-        check_protocol_task(parse_protocol(self.protocol), task, self.duration_s)
         teacher = tuple(sorted(self.teacher_params.items()))
         profile = self.profile or simulation_profile(task)
         arm = self.arm or simulation_arm(task)

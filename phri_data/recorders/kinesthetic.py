@@ -20,7 +20,6 @@ is written, handed to a feedback learner, and the robot continues under the lear
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -45,7 +44,7 @@ class KinestheticDemonstration:
         optimal = setup.optimal
         session_s = min(setup.duration_s, setup.task.duration_s)
         end_s = min(segment_s, session_s)
-        if end_s == math.inf or end_s == session_s:
+        if end_s == session_s:
             end_s = float(optimal.t_s[optimal.t_s <= session_s + 1e-9][-1])
         keep = optimal.t_s <= end_s + 1e-9
         xi_star, t_s = optimal.waypoints_rad[keep], optimal.t_s[keep]

@@ -1,5 +1,5 @@
-"""The ranges of `phri record`'s numeric settings, in a module that imports nothing (the
-`phri` command's ``--help`` states them without loading the simulator)."""
+"""The ranges of `phri record`'s and `phri experiment`'s numeric settings, in a module that imports
+nothing (the `phri` command's ``--help`` states them without loading the simulator)."""
 
 from __future__ import annotations
 

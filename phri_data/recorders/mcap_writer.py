@@ -4,7 +4,8 @@ File layout (MCAP spec v0): magic, Header, every Schema and Channel of `TOPICS` 
 `DEFERRED_TOPICS` (in the data section, outside chunks, so a truncated file still describes its
 channels), Metadata "session", Attachment "config.json", then Chunks each followed by its
 MessageIndex records (a deferred topic's Channel record comes between two chunks, before its
-first message: a session without feedback has the bytes of format 2.0.0); `close` adds
+first message: a session without feedback has the channels and layout of format 2.0.0, only
+its ``format_version`` metadata differing); `close` adds
 DataEnd, the summary (Schemas, Channels, Statistics, ChunkIndexes, AttachmentIndex,
 MetadataIndex, SummaryOffsets), Footer and magic.
 

@@ -22,7 +22,8 @@ A protocol is named by a short spec, parts joined by ``+`` (`parse_protocol`):
   watched while they guide.
 
 The default, ``corrections``, is the toolkit's behaviour before protocols existed: its
-sessions are byte-identical to those recorded before. Feedback protocols need an objective
+sessions are those recorded before, byte for byte but for the ``format_version`` metadata
+(2.1.0). Feedback protocols need an objective
 task (the study tasks: comparisons plan whole tasks under other weights).
 
 Comparison pairs come from the learner when it is a `FeedbackLearner`
@@ -55,6 +56,7 @@ from phri_data.recorders.protocol_spec import (
     check_protocol_task,
     parse_protocol,
 )
+from phri_data.recorders.sink import write_feedback
 from phri_data.schema.feedback import QUERY_KINDS, ComparisonRecord, EStopRecord, Feedback
 from phri_data.tasks.zones import keepout_zone
 
@@ -111,12 +113,7 @@ class SessionFeedback:
         return self.hold_q is not None or self.guided(t_s) is not None
 
     def _emit(self, writer: SessionSink, rec: Feedback) -> None:
-        if isinstance(rec, ComparisonRecord):
-            writer.write_comparison(rec)
-        elif isinstance(rec, EStopRecord):
-            writer.write_estop(rec)
-        else:
-            writer.write_demonstration(rec)
+        write_feedback(writer, rec)
         self.records.append(rec)
         if self.learner is not None:
             self.learner.observe_feedback(rec)
@@ -141,16 +138,14 @@ class SessionFeedback:
             due = self._entered_s is not None and (
                 t >= self._entered_s + self.setup.teacher.params.estop_reaction_s - 1e-9
             )
-            reason = "keep-out"
         else:
             due = self._stop_at_s is not None and t >= self._stop_at_s - 1e-9
-            reason = "boltzmann"
         if due:
             self.hold_q = np.array(obs.q_rad, dtype=np.float64)
             rec = EStopRecord(
                 index=0,
                 t_ns=round(t * NS_PER_S),
-                reason=reason,
+                reason=self.spec.estop,
                 q_rad=self.hold_q.copy(),
                 ee_pos_world_m=np.array(obs.ee_pos_world_m, dtype=np.float64),
             )
@@ -162,8 +157,7 @@ class SessionFeedback:
         s = self.setup
         plan = s.learner.plan()
         choices = stop_choices(s.context.features, plan.t_s, plan.t_s, plan.waypoints_rad, 0.0)
-        own = s.context.plan(np.asarray(s.teacher.theta_star, dtype=np.float64), None, 0.0)
-        i = s.teacher.choose_stop(choices, s.context.features(own.waypoints_rad))
+        i = s.teacher.choose_stop(choices, s.context.features(s.optimal.waypoints_rad))
         return None if i == len(choices.times_s) - 1 else float(choices.times_s[i])
 
     def after_task(self, writer: SessionSink, t_end_ns: int, on_replan: ReplanHook) -> None:

@@ -19,6 +19,8 @@ DEFAULT_PROTOCOL: Final = "corrections"
 MAX_QUERIES: Final = 100
 """Most comparison queries one session asks."""
 ESTOP_MODES: Final = ("keep-out", "boltzmann")
+"""The e-stop parts' modes; each is the `EStopRecord.reason` of its stops (the names of
+`phri_data.schema.feedback.ESTOP_REASONS`, spelled here so that parsing imports no numpy)."""
 SPEC_HELP: Final = (
     "parts joined by '+': corrections, comparisons:N, estop[:keep-out|boltzmann], demonstration[:S]"
 )

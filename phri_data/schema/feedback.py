@@ -115,3 +115,9 @@ def feedback_time_ns(record: Feedback) -> int:
     if isinstance(record, DemonstrationRecord):
         return record.t_end_ns
     return record.t_ns
+
+
+def feedback_order(record: Feedback) -> tuple[int, int, int]:
+    """Sort key of a session's records: when the feedback reached the robot
+    (`feedback_time_ns`, ns), then the `FEEDBACK_KINDS` order, then the record's ``index``."""
+    return (feedback_time_ns(record), FEEDBACK_KINDS.index(feedback_kind(record)), record.index)

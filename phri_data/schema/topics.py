@@ -164,7 +164,7 @@ TOPICS: Final[tuple[Topic, ...]] = (
 
 DEFERRED_TOPICS: Final = frozenset(FEEDBACK_TOPICS.values())
 """Topics whose Channel record the writer adds at their first message (2.1.0 feedback), so a
-session without feedback has no such channel and its file is the same bytes as before."""
+session without feedback has no such channel and the channels and layout of a 2.0.0 file."""
 
 OPTIONAL_TOPICS: Final = frozenset({"/human/advice"}) | DEFERRED_TOPICS
 """Topics a session file may lack: the files of older formats have no channel for them

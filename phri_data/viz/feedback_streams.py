@@ -14,15 +14,10 @@ from __future__ import annotations
 
 from typing import Final
 
-from phri_data.errors import ViewerError
-from phri_data.schema.feedback import (
-    FEEDBACK_KINDS,
-    DemonstrationRecord,
-    Feedback,
-    feedback_kind,
-    feedback_time_ns,
-)
-from phri_data.schema.feedback_codec import FEEDBACK_TOPICS, decode_feedback
+from phri_data.errors import DatasetError, ViewerError
+from phri_data.schema.feedback import DemonstrationRecord, Feedback, feedback_time_ns
+from phri_data.schema.feedback_codec import FEEDBACK_TOPICS
+from phri_data.store.mcapfile.decode import decode_feedback_messages
 from phri_data.store.mcapfile.scan import McapScan
 
 FEEDBACK_VIEW_TOPICS: Final = tuple(FEEDBACK_TOPICS.values())
@@ -31,27 +26,15 @@ FEEDBACK_VIEW_TOPICS: Final = tuple(FEEDBACK_TOPICS.values())
 
 
 def decode_feedback_topics(scan: McapScan) -> tuple[Feedback, ...]:
-    """Every feedback record of ``scan``, ordered by `feedback_order`; () without the topics.
+    """Every feedback record of ``scan``, in `phri_data.schema.feedback.feedback_order`; ()
+    without the topics (the session decoder's own `decode_feedback_messages`).
 
     Raises ViewerError naming the file, topic and log time of a message that does not decode.
     """
-    records = []
-    for topic in FEEDBACK_VIEW_TOPICS:
-        for t_ns, payload in scan.messages.get(topic, []):
-            try:
-                records.append(decode_feedback(topic, payload))
-            except Exception as err:  # a malformed payload must not crash the viewer
-                text = str(err) if str(err).startswith(topic) else f"{topic}: {err}"
-                raise ViewerError(
-                    f"{scan.path}: message at log time {t_ns} ns does not decode: {text}"
-                ) from err
-    return tuple(sorted(records, key=feedback_order))
-
-
-def feedback_order(record: Feedback) -> tuple[int, int, int]:
-    """Sort key: when the feedback reached the robot (`feedback_time_ns`, ns), then the
-    `FEEDBACK_KINDS` order, then the record's ``index``."""
-    return (feedback_time_ns(record), FEEDBACK_KINDS.index(feedback_kind(record)), record.index)
+    try:
+        return decode_feedback_messages(scan.messages, str(scan.path))
+    except DatasetError as err:
+        raise ViewerError(str(err)) from err
 
 
 def shown_time_ns(record: Feedback) -> int:

@@ -3,7 +3,6 @@ order with the interaction samples; other learners get the samples only."""
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import duckdb
@@ -92,8 +91,8 @@ def test_phri_evaluate_replays_a_recorded_sessions_comparisons(tmp_path: Path) -
     them."""
     from phri_data import api
 
-    config = api.record_config("cup", learner="rrc", sessions=2, seed=0)
-    config = dataclasses.replace(config, protocol="corrections+comparisons:3")
+    protocol = "corrections+comparisons:3"
+    config = api.record_config("cup", learner="rrc", sessions=2, seed=0, protocol=protocol)
     api.record(config, tmp_path / "ds")
     api.evaluate(tmp_path / "ds", "rrc,map", out=tmp_path / "eval", mode="replay")
     with duckdb.connect() as con:

@@ -314,3 +314,10 @@ def test_the_cup_is_stopped_when_it_tilts_past_spilling_and_not_on_the_optimal_p
     q, _ = WaypointInterpolator(optimal.waypoints_rad, optimal.t_s)(t)
     tilts = [zone.tilt_rad(rot) for rot in kin.ee_poses(q)[1]]
     assert max(tilts) < zone.max_tilt_rad - np.deg2rad(5.0)  # θ*'s plan: at most ≈ 9°
+
+
+def test_estop_modes_are_the_record_reasons() -> None:
+    from phri_data.recorders.protocol_spec import ESTOP_MODES
+    from phri_data.schema.feedback import ESTOP_REASONS
+
+    assert ESTOP_MODES == ESTOP_REASONS

@@ -74,7 +74,7 @@ Rows = dict[str, list[dict[str, Any]]]
 
 
 def repair_tables(s: RepairState) -> None:
-    """Check and, where needed, regenerate the three tables (module docstring)."""
+    """Check and, where needed, regenerate the dataset-wide tables (module docstring)."""
     old: dict[str, Rows | None] = {}
     why: dict[str, str] = {}
     for name, rel in _TABLES.items():

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
@@ -37,7 +37,7 @@ from phri_data.schema.cdr_read import (
     string_data,
     trajectory_points,
 )
-from phri_data.schema.feedback import Feedback, feedback_time_ns
+from phri_data.schema.feedback import Feedback, feedback_order, feedback_time_ns
 from phri_data.schema.feedback_codec import FEEDBACK_TOPICS, decode_feedback
 from phri_data.schema.records import (
     EVENT_KINDS,
@@ -112,7 +112,7 @@ def decode_session(path: str | os.PathLike[str]) -> DecodedSession:
         plans=_plans(by_topic, thetas, str(p)),
         thetas=thetas,
         events=tuple(_event(m, f"{p}: /events") for m in by_topic.get("/events", [])),
-        feedback=_feedback(by_topic, str(p)),
+        feedback=decode_feedback_messages(by_topic, str(p)),
     )
 
 
@@ -211,22 +211,29 @@ def _plans(
     return tuple(rec for _, rec in found)
 
 
-def _feedback(by_topic: dict[str, list[Message]], where: str) -> tuple[Feedback, ...]:
-    found: list[tuple[int, int, Feedback]] = []
-    for order, topic in enumerate(FEEDBACK_TOPICS.values()):
+def decode_feedback_messages(
+    by_topic: Mapping[str, Sequence[Message]], where: str
+) -> tuple[Feedback, ...]:
+    """The feedback records of a session's messages (topic -> (log_time_ns, payload)), in
+    `feedback_order`; DatasetError naming `where`, the log time and the topic for a message
+    that does not decode or whose log time is not its record's `feedback_time_ns`."""
+    found: list[Feedback] = []
+    for topic in FEEDBACK_TOPICS.values():
         for t_msg, payload in by_topic.get(topic, []):
             try:
                 rec = decode_feedback(topic, payload)
             except DatasetError as err:
-                raise DatasetError(f"{where}: {err}") from err
+                text = str(err) if str(err).startswith(topic) else f"{topic}: {err}"
+                raise DatasetError(
+                    f"{where}: message at log time {t_msg} ns does not decode: {text}"
+                ) from err
             if feedback_time_ns(rec) != t_msg:
                 raise DatasetError(
                     f"{where}: {topic} message at t_ns={t_msg} holds a record of "
                     f"t_ns={feedback_time_ns(rec)}"
                 )
-            found.append((t_msg, order, rec))
-    found.sort(key=lambda item: item[:2])  # stable: a topic's messages keep their order
-    return tuple(rec for _, _, rec in found)
+            found.append(rec)
+    return tuple(sorted(found, key=feedback_order))
 
 
 def _theta(msg: Message, where: str) -> ThetaRecord:
