@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from phri_data.errors import HumanModelError
-from phri_data.humans._rotations import quat_conj, quat_mul, quat_normalize, quat_to_rotvec
+from phri_data.robot.rotations import quat_conj, quat_mul, quat_normalize, quat_to_rotvec
 
 F64 = NDArray[np.float64]
 

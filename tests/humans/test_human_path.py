@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 
 from phri_data.errors import HumanModelError
 from phri_data.humans import PathSampler, PreferredPath
-from phri_data.humans._rotations import (
+from phri_data.robot.rotations import (
     quat_normalize,
     quat_to_rotvec,
     rotation_error,

@@ -237,7 +237,7 @@ def test_orientation_push() -> None:
     t = 1.0 + np.arange(BLOCK) * DT
     p, q = sampler.pose(t - 0.1)
     twist = np.array([0.0, 0.0, np.sin(0.3), np.cos(0.3)])  # +0.6 rad about z (world)
-    from phri_data.humans._rotations import quat_mul
+    from phri_data.robot.rotations import quat_mul
 
     q_bad = quat_mul(np.broadcast_to(twist, q.shape), q)
     w = h.wrench(t, p, q_bad, np.zeros((BLOCK, 3)), np.zeros((BLOCK, 3)))
