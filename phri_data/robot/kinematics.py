@@ -19,6 +19,7 @@ from scipy.spatial.transform import Rotation
 
 from phri_data.errors import RobotError
 from phri_data.robot.description import EE_LINK, JOINT_NAMES, N_JOINTS, urdf_text
+from phri_data.robot.rotations import quat_mul
 
 Array = NDArray[np.float64]
 
@@ -173,7 +174,7 @@ class ArmKinematics:
         rz = np.zeros((len(qs), N_JOINTS, 4))
         rz[..., 2] = np.sin(half)
         rz[..., 3] = np.cos(half)
-        return _quat_mul(origins, rz)  # every joint at once, the same products per element
+        return quat_mul(origins, rz)  # every joint at once, the same products per element
 
 
 def _rz_chain_frames(placements: Array, qs: Array) -> tuple[Array, Array, Array, Array]:
@@ -213,21 +214,6 @@ def _rz_chain_jacobian(pos: Array, axes: Array, origins: Array) -> Array:
     jac[:, 2, :] = (ax * ly - ay * lx).T
     jac[:, 3:, :] = axes.transpose(1, 2, 0)
     return jac
-
-
-def _quat_mul(a: Array, b: Array) -> Array:
-    """Hamilton product a ⊗ b of xyzw quaternions (..., 4), broadcast; e.g. a (4,), b (N, 4)."""
-    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    return np.stack(
-        [
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ],
-        axis=-1,
-    )
 
 
 def _joint_origins(urdf: str) -> tuple[JointOrigin, ...]:

@@ -1,6 +1,7 @@
-"""Small vectorised quaternion helpers (xyzw, Hamilton convention) for the simulated humans.
+"""Small vectorised quaternion helpers (xyzw, Hamilton convention): the arm's kinematics and
+the simulated humans.
 
-Kept private and dependency-free (no scipy / pinocchio) so that a `wrench` call stays cheap.
+Dependency-free (no scipy / pinocchio) so that a `wrench` call stays cheap.
 All functions take stacks of shape (N, 4) / (N, 3) and return new arrays.
 """
 
