@@ -27,7 +27,6 @@ episodes share and, per episode, the facts that differ.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import tempfile
 from collections.abc import Mapping, Sequence
@@ -47,6 +46,7 @@ from phri_data.viz.feedback_streams import last_time_ns
 from phri_data.viz.recording import (
     LoadedSession,
     Target,
+    human_params_lines,
     open_recording,
     send_session,
     send_session_layers,
@@ -269,12 +269,9 @@ def campaign_markdown(
         lines += ["| " + " | ".join(cells) + " |"]
     facts = [dict(one.streams.facts) for one in loaded]
     shared = {k: v for k, v in facts[0].items() if all(f.get(k) == v for f in facts)}
-    params = _json_object(shared.get("human_params", ""))
     lines += ["", "## Shared facts", "", "| fact | value |", "|---|---|"]
     lines += [f"| {k} | `{v}` |" for k, v in sorted(shared.items()) if k != "human_params"]
-    if params:
-        lines += ["", f"## Human model `{shared.get('human', '?')}`", "", "| parameter | value |"]
-        lines += ["|---|---|"] + [f"| {k} | {_cell(v)} |" for k, v in sorted(params.items())]
+    lines += human_params_lines(shared.get("human", "?"), str(shared.get("human_params", "")))
     for e, own in zip(episodes, facts, strict=True):
         differ = {k: v for k, v in own.items() if k not in shared}
         if differ:
@@ -290,15 +287,3 @@ def _number(value: object, spec: str) -> str:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return "–"
     return format(int(value) if spec == "d" else float(value), spec)
-
-
-def _cell(value: object) -> str:
-    return f"{value:.4g}" if isinstance(value, float) else f"`{value}`"
-
-
-def _json_object(text: str) -> dict[str, object]:
-    try:
-        value = json.loads(text) if text else {}
-    except json.JSONDecodeError:
-        return {}
-    return value if isinstance(value, dict) else {}

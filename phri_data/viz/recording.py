@@ -285,21 +285,29 @@ def info_markdown(streams: SessionStreams, learners: tuple[str, ...], recovery: 
     """The metadata panel: session facts, human-model parameters, θ series, feedback records
     per kind, recovery note."""
     facts = dict(streams.facts)
-    params = _json_object(facts.pop("human_params", ""))
+    params = facts.pop("human_params", "")
     lines = [f"# Session `{facts.get('session_id', '?')}`", ""]
     if recovery is not None:
         lines += [f"> **Damaged file:** {recovery}", ""]
     lines += ["| fact | value |", "|---|---|"]
     lines += [f"| {k} | `{v}` |" for k, v in sorted(facts.items())]
-    if params:
-        lines += ["", f"## Human model `{facts.get('human', '?')}`", "", "| parameter | value |"]
-        lines += ["|---|---|"] + [f"| {k} | {_fmt(v)} |" for k, v in sorted(params.items())]
+    lines += human_params_lines(facts.get("human", "?"), params)
     if learners:
         lines += ["", "## θ̂ series", ""] + [f"- {name}" for name in learners]
     counts = feedback_layers.feedback_counts(streams.feedback)
     if counts:
         lines += ["", "## Feedback", ""] + [f"- {kind}: {n}" for kind, n in counts.items()]
     return "\n".join(lines) + "\n"
+
+
+def human_params_lines(human: object, params_json: str) -> list[str]:
+    """The info panel's section on the human model: a table of the parameters in
+    ``params_json`` (a JSON object; no lines for an empty or malformed one)."""
+    params = _json_object(params_json)
+    if not params:
+        return []
+    lines = ["", f"## Human model `{human}`", "", "| parameter | value |", "|---|---|"]
+    return lines + [f"| {k} | {_fmt(v)} |" for k, v in sorted(params.items())]
 
 
 def _fmt(value: object) -> str:
