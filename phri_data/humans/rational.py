@@ -49,10 +49,10 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.signal import lfilter
 
 from phri_data.errors import HumanModelError
-from phri_data.robot.rotations import rotation_error, rotvec_between
 from phri_data.humans.base import check_ee_block
 from phri_data.humans.params import HumanParams
 from phri_data.humans.path import PathSampler, PreferredPath
+from phri_data.robot.rotations import rotation_error, rotvec_between
 
 F64 = NDArray[np.float64]
 
