@@ -162,7 +162,6 @@ def session_curve(job: ExperimentJob) -> list[dict[str, Any]]:
     participant = simulated_participant(config)
     rows = []
     for k, theta in enumerate(thetas):
-        plan = context.plan(theta, None, 0.0)
         t_ns, kind = events[k - 1] if k else (0, "")
         rows.append(
             {
@@ -172,7 +171,7 @@ def session_curve(job: ExperimentJob) -> list[dict[str, Any]]:
                 "events": k,
                 "kind": kind,
                 "t_s": t_ns / 1e9,
-                "regret": metrics.regret(theta_star, context.features(plan.waypoints_rad), phi_opt),
+                "regret": metrics.regret(theta_star, context.start_plan_features(theta), phi_opt),
                 "theta_angle_rad": metrics.theta_angle_rad(theta, theta_star),
             }
         )

@@ -94,8 +94,8 @@ def replay_learner(
 def theta_scores(context: LearnerContext, thetas: Array, theta_star: Array) -> dict[str, Any]:
     """final_regret, θ errors, weight path and undo count of an estimate history (K, F)."""
     final = thetas[-1]
-    phi_opt = context.features(context.plan(theta_star, None, 0.0).waypoints_rad)
-    phi_final = context.features(context.plan(final, None, 0.0).waypoints_rad)
+    phi_opt = context.start_plan_features(theta_star)
+    phi_final = context.start_plan_features(final)
     return {
         "final_regret": metrics.regret(theta_star, phi_final, phi_opt),
         "theta_angle_rad": metrics.theta_angle_rad(final, theta_star),

@@ -89,6 +89,11 @@ class LearnerContext:
     feature_ranges: Mapping[str, float]
     episode: int = 0
 
+    def start_plan_features(self, theta: Array) -> Array:
+        """Φ (F,) of the plan under θ (F,) from the task's start at t = 0 (no warm start): what a
+        robot that learned θ would do (final regret, the θ*-optimal plan)."""
+        return self.features(self.plan(theta, None, 0.0).waypoints_rad)
+
 
 class Learner(Protocol):
     """A learner of the human's objective from physical corrections (see module docstring)."""

@@ -155,7 +155,7 @@ class OneFeatureLearner(MapLearner):
             for k in np.flatnonzero(free):
                 theta = np.array(theta0, dtype=np.float64)
                 theta[k] = context.theta_max[k]
-                phis.append(context.features(context.plan(theta, None, 0.0).waypoints_rad))
+                phis.append(context.start_plan_features(theta))
             spread = np.max(phis, axis=0) - np.min(phis, axis=0)
             ranges = np.where(spread > MIN_RANGE, spread, 1.0)
         for i, feature in enumerate(context.feature_names):

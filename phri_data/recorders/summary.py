@@ -214,7 +214,6 @@ def session_summary(
     phi_opt = ctx.features(setup.optimal.waypoints_rad)
     theta_hist = np.array(trace.theta)
     theta_final = theta_hist[-1]
-    final_plan = ctx.plan(theta_final, None, 0.0)
     tau = np.array(trace.sample_tau).reshape(-1, 7)
     flags = np.array(trace.sample_interacting, dtype=bool)
     force = np.concatenate([b.wrench_ee_N[:, :3] for b in steps])
@@ -249,7 +248,7 @@ def session_summary(
         "task_cost": float(phi_exec[1:].sum()),
         "efficiency_cost": float(phi_exec[0]),
         "regret": metrics.regret(theta_star, phi_exec, phi_opt),
-        "final_regret": metrics.regret(theta_star, ctx.features(final_plan.waypoints_rad), phi_opt),
+        "final_regret": metrics.regret(theta_star, ctx.start_plan_features(theta_final), phi_opt),
         "theta_angle_rad": metrics.theta_angle_rad(theta_final, theta_star),
         "theta_l2": metrics.theta_l2(theta_final, theta_star),
         "weight_path": metrics.weight_path(theta_hist),

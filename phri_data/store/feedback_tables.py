@@ -34,7 +34,6 @@ from phri_data.schema.feedback import (
     Feedback,
     feedback_kind,
 )
-from phri_data.schema.feedback_codec import check_feedback
 from phri_data.schema.topics import arrow_schema
 from phri_data.store.tables import SESSION_ID, read_records, rows_from_records, write_rows_table
 
@@ -74,10 +73,11 @@ FeedbackRows = dict[str, list[dict[str, Any]]]
 
 
 def feedback_rows(session_id: str, feedback: Sequence[Feedback]) -> FeedbackRows:
-    """The feedback-table rows of one session, per kind (only kinds it has), in its order."""
+    """The feedback-table rows of one session, per kind (only kinds it has), in its order.
+    The records are checked ones: written by the session's MCAP writer or decoded from it
+    (`phri_data.schema.feedback_codec` checks both ways)."""
     out: FeedbackRows = {}
     for rec in feedback:
-        check_feedback(rec, f"feedback of {session_id}")
         out.setdefault(feedback_kind(rec), []).extend(rows_from_records(session_id, [rec]))
     return out
 
