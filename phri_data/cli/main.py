@@ -49,6 +49,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     _single_threaded_blas()
     args = list(sys.argv[1:] if argv is None else argv)
+    if argv is None and args[:1] == ["view"]:
+        _without_pandas()
     try:
         if len(args) == 2 and args[0] == "list" and args[1] in list_cmd.KINDS:
             # typer would build a pydantic TypeAdapter for KIND first: importing pydantic is
@@ -90,6 +92,16 @@ def _single_threaded_blas() -> None:
     time for no wall-time gain. Worker processes inherit the setting."""
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
+
+
+def _without_pandas() -> None:
+    """`phri view` never uses pandas, but pyarrow imports it on its first `pa.array` call
+    (which every rerun-sdk batch goes through) only to ask whether the input is a pandas
+    object: 0.2 s, an eighth of the command. Marking it absent (``sys.modules["pandas"] =
+    None``, Python's documented way) lets pyarrow go on as on a machine without pandas. Only
+    in the console script's own process (a caller of ``main([...])`` keeps its pandas), and not
+    once pandas is imported."""
+    sys.modules.setdefault("pandas", None)  # type: ignore[arg-type]
 
 
 def _bad_input(err: Exception) -> str:

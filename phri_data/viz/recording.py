@@ -39,11 +39,9 @@ import numpy as np
 import rerun as rr
 
 from phri_data.errors import ViewerError
-from phri_data.store.mcapfile.recovery import RecoveryReport, recover_mcap
 from phri_data.store.mcapfile.scan import has_footer, scan_mcap
 from phri_data.viz import feedback_layers, layers
 from phri_data.viz.blueprint import default_blueprint
-from phri_data.viz.evaluation import evaluation_thetas
 from phri_data.viz.scene import task_scene
 from phri_data.viz.streams import VIEW_TOPICS, SessionStreams, decode_streams
 from phri_data.viz.timeline import send_mcap
@@ -51,6 +49,7 @@ from phri_data.viz.timeline import send_mcap
 if TYPE_CHECKING:
     from collections.abc import Callable
 
+    from phri_data.store.mcapfile.recovery import RecoveryReport
     from phri_data.tasks.base import Scene
 
     SceneSource = Callable[[str], Scene | None]
@@ -209,7 +208,7 @@ def send_session(
     source, report = mcap_path, None
     if not has_footer(mcap_path):
         source = scratch / "recovered.mcap"
-        report = recover_mcap(mcap_path, source)
+        report = _recover(mcap_path, source)
     scan = scan_mcap(source, VIEW_TOPICS)
     if not scan.message_count():
         reason = "; ".join(report.problems) if report else "no message"
@@ -223,13 +222,20 @@ def send_session(
     recovery = None
     if report is not None or scan.damaged_chunks:
         if report is None:  # intact summary but a damaged chunk inside
-            report = recover_mcap(mcap_path, scratch / "checked.mcap")
+            report = _recover(mcap_path, scratch / "checked.mcap")
         recovery = describe_recovery(report, (last - first) / 1e9)
     if offset_ns:
         streams = streams.shifted(offset_ns)
     session_id = streams.facts.get("session_id") or mcap_path.stem
     series = _theta_series(streams, session_id, evaluation_dir, offset_ns)
     return LoadedSession(session_id, streams, series, recovery)
+
+
+def _recover(mcap_path: Path, dest: Path) -> RecoveryReport:
+    """`recover_mcap` (imported for a damaged file only: it brings the ``mcap`` writer)."""
+    from phri_data.store.mcapfile.recovery import recover_mcap
+
+    return recover_mcap(mcap_path, dest)
 
 
 def _theta_series(
@@ -241,6 +247,8 @@ def _theta_series(
         label = f"{learner} (recorded online)"
         series.append(layers.ThetaSeries("recorded", label, streams.theta_t_ns, streams.theta))
     if evaluation_dir is not None:
+        from phri_data.viz.evaluation import evaluation_thetas  # pyarrow.parquet: 0.05 s
+
         for learner, (t_ns, theta) in evaluation_thetas(evaluation_dir, session_id).items():
             t_ns = t_ns + np.int64(offset_ns)
             series.append(layers.ThetaSeries(learner, f"{learner} (replay)", t_ns, theta))

@@ -21,7 +21,6 @@ from typing import Final
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.compute as pc
 import rerun as rr
 from rerun.chunk import Chunk, McapReader
 
@@ -78,4 +77,6 @@ def send_mcap(rec: rr.RecordingStream, path: Path, offset_ns: int = 0) -> None:
 
 def _shifted(column: pa.Array, offset_ns: int) -> pa.Array:
     """A duration or timestamp index column plus ``offset_ns`` ns (of the same type)."""
+    import pyarrow.compute as pc  # a campaign's offsets only: 0.05 s to import
+
     return pc.add(column, pa.scalar(offset_ns, pa.duration("ns"))).cast(column.type)

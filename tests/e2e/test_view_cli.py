@@ -322,15 +322,18 @@ def test_native_view_streams_to_the_viewer_and_writes_nothing(
 
 
 def test_view_imports_no_simulator_and_no_kinematics(dataset: Path, tmp_path: Path) -> None:
-    """`phri view --save` pays only for what it shows: no MuJoCo, no learner, and the task
-    scene's pinocchio and scipy only in its helper process (`phri_data.viz.scene`)."""
-    heavy = ("mujoco", "scipy", "pinocchio", "crocoddyl", "filterpy", "duckdb")
+    """`phri view --save` pays only for what it shows: no MuJoCo, no learner, no pandas
+    (which pyarrow would import for nothing), and the task scene's pinocchio and scipy only
+    in its helper process (`phri_data.viz.scene`). ``main()`` reads ``sys.argv`` as the
+    console script does."""
+    heavy = ("mujoco", "scipy", "pinocchio", "crocoddyl", "filterpy", "duckdb", "pandas")
     probe = (
         "import contextlib, io, json, sys\n"
         "from phri_data.cli.main import main\n"
         "with contextlib.redirect_stdout(io.StringIO()):\n"
-        "    code = main(sys.argv[1:])\n"
-        f"print(json.dumps([code, sorted(m for m in {heavy!r} if m in sys.modules)]))\n"
+        "    code = main()\n"
+        f"loaded = sorted(m for m in {heavy!r} if sys.modules.get(m) is not None)\n"
+        "print(json.dumps([code, loaded]))\n"
     )
     rrd = tmp_path / "lean.rrd"
     res = subprocess.run(
