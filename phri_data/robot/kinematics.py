@@ -15,11 +15,10 @@ from xml.etree import ElementTree
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 from phri_data.errors import RobotError
 from phri_data.robot.description import EE_LINK, JOINT_NAMES, N_JOINTS, urdf_text
-from phri_data.robot.rotations import quat_mul
+from phri_data.robot.rotations import quat_from_rpy, quat_mul
 
 Array = NDArray[np.float64]
 
@@ -224,7 +223,7 @@ def _joint_origins(urdf: str) -> tuple[JointOrigin, ...]:
         origin = joint.find("origin")
         xyz = _floats(origin.get("xyz", "0 0 0") if origin is not None else "0 0 0")
         rpy = _floats(origin.get("rpy", "0 0 0") if origin is not None else "0 0 0")
-        quat = Rotation.from_euler("xyz", rpy).as_quat()
+        quat = quat_from_rpy(np.asarray(rpy))
         parent, child = joint.find("parent"), joint.find("child")
         if parent is None or child is None:
             raise RobotError(f"URDF joint {joint.get('name')!r} lacks a parent or child link")

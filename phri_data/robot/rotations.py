@@ -2,10 +2,13 @@
 the simulated humans.
 
 Dependency-free (no scipy / pinocchio) so that a `wrench` call stays cheap.
-All functions take stacks of shape (N, 4) / (N, 3) and return new arrays.
+All functions take stacks of shape (N, 4) / (N, 3) and return new arrays, but `quat_from_rpy`
+and `quat_from_matrix`, which convert one rotation (the URDF's joint origins, a scene's poses).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -114,3 +117,50 @@ def rotvec_between(q_target: F64, q: F64) -> F64:
     scale = np.divide(angle, s, out=np.full(n, 2.0), where=s > 1e-12)
     out: F64 = vec * scale[:, None]
     return out
+
+
+def quat_from_rpy(rpy: F64) -> F64:
+    """xyzw quaternion (4,) of URDF roll, pitch, yaw (3,) rad: rotations about the fixed x, y
+    and z axes in that order (R = Rz Ry Rx). Composed as scipy's ``Rotation.from_euler("xyz",
+    rpy)`` does, so bit for bit the same."""
+    q = _axis_quat(0, float(rpy[0]))
+    for axis in (1, 2):
+        q = _compose(_axis_quat(axis, float(rpy[axis])), q)
+    return q
+
+
+def quat_from_matrix(m: F64) -> F64:
+    """Unit xyzw quaternion (4,) of a rotation matrix (3, 3) (orthonormal, det +1): from the
+    largest of the diagonal and the trace (Shepperd), as scipy's ``Rotation.from_matrix``
+    computes it, so bit for bit the same."""
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    choice = int(np.argmax([m[0, 0], m[1, 1], m[2, 2], trace]))
+    if choice == 3:
+        q = [m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1], 1.0 + trace]
+    else:
+        i = choice
+        j, k = (i + 1) % 3, (i + 2) % 3
+        q = [0.0] * 4
+        q[i] = 1.0 - trace + 2.0 * m[i, i]
+        q[j], q[k], q[3] = m[j, i] + m[i, j], m[k, i] + m[i, k], m[k, j] - m[j, k]
+    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return np.array([float(v) / norm for v in q])
+
+
+def _axis_quat(axis: int, angle: float) -> F64:
+    q = np.zeros(4)
+    q[3], q[axis] = np.cos(angle / 2.0), np.sin(angle / 2.0)
+    return q
+
+
+def _compose(p: F64, q: F64) -> F64:
+    """p ⊗ q with scipy's operation order (cross product form)."""
+    cross = np.cross(p[:3], q[:3])
+    return np.array(
+        [
+            p[3] * q[0] + q[3] * p[0] + cross[0],
+            p[3] * q[1] + q[3] * p[1] + cross[1],
+            p[3] * q[2] + q[3] * p[2] + cross[2],
+            p[3] * q[3] - p[0] * q[0] - p[1] * q[1] - p[2] * q[2],
+        ]
+    )

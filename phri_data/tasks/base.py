@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from phri_data.errors import TaskError
+from phri_data.robot.rotations import quat_from_matrix
 
 if TYPE_CHECKING:
     from phri_data.robot.kinematics import ArmKinematics
@@ -218,10 +219,8 @@ def ee_pose_tuple(
     kinematics: ArmKinematics, q: tuple[float, ...]
 ) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
     """EE position (m) and quaternion (xyzw) in world of configuration q, as tuples."""
-    from scipy.spatial.transform import Rotation  # here: `Scene` users need no scipy
-
     pos, rot = kinematics.ee_pose(np.asarray(q, dtype=np.float64))
-    quat = Rotation.from_matrix(rot).as_quat()
+    quat = quat_from_matrix(rot)
     return (
         (float(pos[0]), float(pos[1]), float(pos[2])),
         (float(quat[0]), float(quat[1]), float(quat[2]), float(quat[3])),

@@ -2,7 +2,7 @@
 
 A task's scene (`phri_data.tasks.base.Task.scene`: table, keep-out disc, human, start and goal
 EE poses by forward kinematics) needs the task's module and the arm's kinematics, which import
-pinocchio and scipy: about as much to import as everything else `phri view` needs but
+pinocchio: about as much to import as everything else `phri view` needs but
 rerun-sdk. `SceneWorker` starts ``python -m phri_data.viz.scene SESSION.mcap`` as soon as the
 session is known; it reads the session's task from the MCAP's metadata and prints the scene as
 JSON (floats as ``repr``, so exactly), on the other core while this process imports rerun-sdk
