@@ -8,7 +8,7 @@ every layer is drawn), then times, interleaved and best of ``--repeats``:
   so it includes starting Python and importing what the command uses: typer with pydantic,
   rerun-sdk with numpy and pyarrow, pandas (which pyarrow imports to convert rerun-sdk's
   string lists), mcap; the task scene's pinocchio and scipy are imported by a helper process
-  on the other core, `phri_data.viz.scene`);
+  on the other core, `phri_data.viz.helper`);
 * the same work in a warm process (`phri_data.viz.view.view`, what the command runs after its
   imports);
 * for reference, ``python -c "import rerun"`` alone: the floor of any command that builds a

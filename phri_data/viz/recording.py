@@ -42,7 +42,7 @@ from phri_data.errors import ViewerError
 from phri_data.store.mcapfile.scan import has_footer, scan_mcap
 from phri_data.viz import feedback_layers, layers
 from phri_data.viz.blueprint import default_blueprint
-from phri_data.viz.scene import task_scene
+from phri_data.viz.helper import task_scene
 from phri_data.viz.streams import VIEW_TOPICS, SessionStreams, decode_streams
 from phri_data.viz.timeline import send_mcap
 
@@ -112,7 +112,7 @@ def build_rrd(
     scenes: SceneSource = task_scene,
 ) -> RrdResult:
     """Send the recording of ``mcap_path`` to ``target`` (an .rrd path or a `NativeViewer`;
-    see module docstring), the task scene from ``scenes`` (`phri_data.viz.scene`).
+    see module docstring), the task scene from ``scenes`` (`phri_data.viz.helper`).
 
     Raises ViewerError (or another PhriDataError) for a file that is not an MCAP, holds no
     readable message, or an evaluation without this session.

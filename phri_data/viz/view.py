@@ -138,7 +138,7 @@ def view(
     """Build the recording of the session at ``path``: to ``save``, else streamed to
     ``stream_to``, else to ``scratch/recording.rrd`` (a `private_folder`; one of the three
     is required)."""
-    from phri_data.viz.scene import SceneWorker
+    from phri_data.viz.helper import SceneWorker
 
     source = resolve_source(path, session_id)
     target = _target(evaluation, save, scratch, stream_to)

@@ -324,7 +324,7 @@ def test_native_view_streams_to_the_viewer_and_writes_nothing(
 def test_view_imports_no_simulator_and_no_kinematics(dataset: Path, tmp_path: Path) -> None:
     """`phri view --save` pays only for what it shows: no MuJoCo, no learner, no pandas
     (which pyarrow would import for nothing), and the task scene's pinocchio and scipy only
-    in its helper process (`phri_data.viz.scene`). ``main()`` reads ``sys.argv`` as the
+    in its helper process (`phri_data.viz.helper`). ``main()`` reads ``sys.argv`` as the
     console script does."""
     heavy = ("mujoco", "scipy", "pinocchio", "crocoddyl", "filterpy", "duckdb", "pandas")
     probe = (

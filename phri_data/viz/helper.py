@@ -3,7 +3,7 @@
 A task's scene (`phri_data.tasks.base.Task.scene`: table, keep-out disc, human, start and goal
 EE poses by forward kinematics) needs the task's module and the arm's kinematics, which import
 pinocchio: about as much to import as everything else `phri view` needs but
-rerun-sdk. `SceneWorker` starts ``python -m phri_data.viz.scene SESSION.mcap`` as soon as the
+rerun-sdk. `SceneWorker` starts ``python -m phri_data.viz.helper SESSION.mcap`` as soon as the
 session is known; it reads the session's task from the MCAP's metadata and prints the scene as
 JSON (floats as ``repr``, so exactly), on the other core while this process imports rerun-sdk
 and reads the MCAP. `SceneWorker.scene` then takes its answer, or, if the helper failed or read
@@ -54,7 +54,7 @@ class SceneWorker:
             return
         try:
             self._proc = subprocess.Popen(
-                [sys.executable, "-m", "phri_data.viz.scene", str(mcap_path)],
+                [sys.executable, "-m", "phri_data.viz.helper", str(mcap_path)],
                 stdin=subprocess.DEVNULL,
                 stdout=subprocess.PIPE,
                 stderr=subprocess.DEVNULL,
@@ -124,7 +124,7 @@ def scene_from_json(fields: Any) -> Scene | None:
 
 
 def main(argv: list[str]) -> int:
-    """``python -m phri_data.viz.scene SESSION.mcap``: print ``{"task": ..., "scene": ...}``
+    """``python -m phri_data.viz.helper SESSION.mcap``: print ``{"task": ..., "scene": ...}``
     (the task from the MCAP's session metadata, read through the summary's metadata index, ""
     when it has none; a file without a summary fails, and `SceneWorker` computes instead)."""
     from mcap.reader import make_reader

@@ -1,5 +1,5 @@
 """The task scene `phri view` draws is `Task.scene`'s, whether the helper process computed it
-(`python -m phri_data.viz.scene`) or, when the helper could not, this process."""
+(`python -m phri_data.viz.helper`) or, when the helper could not, this process."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from pathlib import Path
 
 from phri_data.robot.kinematics import ArmKinematics
 from phri_data.tasks import TASKS
-from phri_data.viz.scene import SceneWorker, scene_from_json, scene_to_json, task_scene
+from phri_data.viz.helper import SceneWorker, scene_from_json, scene_to_json, task_scene
 
 
 def test_json_round_trip_is_exact_for_every_task() -> None:
@@ -29,7 +29,7 @@ def test_helper_reads_the_task_from_the_session_metadata(tmp_path: Path) -> None
     assert main([*args, "--out", str(out)]) == 0
     (mcap,) = (out / "sessions").glob("*.mcap")
     res = subprocess.run(
-        [sys.executable, "-m", "phri_data.viz.scene", str(mcap)],
+        [sys.executable, "-m", "phri_data.viz.helper", str(mcap)],
         capture_output=True,
         text=True,
         check=True,
@@ -48,7 +48,7 @@ def test_a_failed_helper_falls_back_to_this_process(tmp_path: Path) -> None:
     probe = (
         "import sys\n"
         "from pathlib import Path\n"
-        "from phri_data.viz.scene import SceneWorker, task_scene\n"
+        "from phri_data.viz.helper import SceneWorker, task_scene\n"
         "with SceneWorker(Path(sys.argv[1])) as worker:\n"
         "    assert worker._proc is not None\n"
         "    assert worker.scene('cup') == task_scene('cup')\n"
