@@ -6,9 +6,11 @@ anything else is a bug and keeps its traceback.
 
 from __future__ import annotations
 
+import importlib.abc
 import os
 import sys
 from collections.abc import Sequence
+from types import ModuleType
 
 import typer
 
@@ -97,11 +99,24 @@ def _single_threaded_blas() -> None:
 def _without_pandas() -> None:
     """`phri view` never uses pandas, but pyarrow imports it on its first `pa.array` call
     (which every rerun-sdk batch goes through) only to ask whether the input is a pandas
-    object: 0.2 s, an eighth of the command. Marking it absent (``sys.modules["pandas"] =
-    None``, Python's documented way) lets pyarrow go on as on a machine without pandas. Only
-    in the console script's own process (a caller of ``main([...])`` keeps its pandas), and not
-    once pandas is imported."""
-    sys.modules.setdefault("pandas", None)  # type: ignore[arg-type]
+    object: 0.2 s, an eighth of the command. `_NoPandas` makes the import fail as on a machine
+    without pandas, which pyarrow and rerun-sdk handle. (``sys.modules["pandas"] = None``
+    does not: pyarrow's compiled import then returns None, and rerun-sdk drops the batch.)
+    Only in the console script's own process (a caller of ``main([...])`` keeps its pandas),
+    and not once pandas is imported."""
+    if "pandas" not in sys.modules:
+        sys.meta_path.insert(0, _NoPandas())
+
+
+class _NoPandas(importlib.abc.MetaPathFinder):
+    """Import finder that reports pandas as not installed."""
+
+    def find_spec(
+        self, fullname: str, path: Sequence[str] | None, target: ModuleType | None = None
+    ) -> None:
+        if fullname.partition(".")[0] == "pandas":
+            raise ModuleNotFoundError(f"No module named {fullname!r}", name=fullname)
+        return None
 
 
 def _bad_input(err: Exception) -> str:

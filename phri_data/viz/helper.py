@@ -1,21 +1,22 @@
-"""The task scene of a `phri view` recording, computed in a helper process meanwhile.
+"""`phri view`'s helper process: the task scene and the decoded streams, computed meanwhile.
 
-A task's scene (`phri_data.tasks.base.Task.scene`: table, keep-out disc, human, start and goal
-EE poses by forward kinematics) needs the task's module and the arm's kinematics, which import
-pinocchio: about as much to import as everything else `phri view` needs but
-rerun-sdk. `SceneWorker` starts ``python -m phri_data.viz.helper SESSION.mcap`` as soon as the
-session is known; it reads the session's task from the MCAP's metadata and prints the scene as
-JSON (floats as ``repr``, so exactly), on the other core while this process imports rerun-sdk
-and reads the MCAP. `SceneWorker.scene` then takes its answer, or, if the helper failed or read
-another task (a damaged file), computes the scene here (`task_scene`): the scene is always
-`Task.scene`'s, only where it is computed differs. In a process that has imported the
-kinematics already (a notebook, a second view) no helper is started.
+Two parts of a session's recording need no rerun-sdk: the task scene (`task_scene`:
+`phri_data.tasks.base.Task.scene`, forward kinematics with pinocchio) and the viewer's streams
+(`phri_data.viz.streams.read_streams`: scan and decode the MCAP). `ViewHelper` starts ``python -m
+phri_data.viz.helper SESSION.mcap`` as soon as the session is known: on the other core, while
+this process imports rerun-sdk and Rerun converts the file, the helper reads the task from the
+MCAP's metadata, computes both and writes them back pickled (the child of this process, so its
+pickle is trusted). `ViewHelper.scene` and `ViewHelper.streams` take its answer; where the
+helper failed, read another task or was not asked for this file (a damaged MCAP is rebuilt into
+another file first), they compute here. The results are the same functions' either way, only
+where they run differs. In a process that has imported the kinematics already (a notebook, a
+second view) no helper is started.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import json
+import contextlib
+import pickle
 import subprocess
 import sys
 from pathlib import Path
@@ -26,6 +27,7 @@ from phri_data.errors import PhriDataError
 
 if TYPE_CHECKING:
     from phri_data.tasks.base import Scene
+    from phri_data.viz.streams import ScannedStreams
 
 WAIT_S: Final = 120.0
 """Longest wait for the helper's answer (generous: a loaded machine) before computing here."""
@@ -44,12 +46,22 @@ def task_scene(task_name: str) -> Scene | None:
     return task.scene(ArmKinematics())
 
 
-class SceneWorker:
-    """``with SceneWorker(mcap) as worker: ... worker.scene(task)``: the helper process runs
-    from construction to `scene` (or to leaving the block, which stops it if still running)."""
+def local_streams(path: Path) -> ScannedStreams:
+    """`read_streams` of ``path`` in this process."""
+    from phri_data.viz.streams import read_streams
+
+    return read_streams(path)
+
+
+class ViewHelper:
+    """``with ViewHelper(mcap) as helper: ... helper.streams(path) ... helper.scene(task)``:
+    the helper process runs from construction to the first answer taken (or to leaving the
+    block, which stops it if still running)."""
 
     def __init__(self, mcap_path: Path) -> None:
-        self._proc: subprocess.Popen[str] | None = None
+        self._path = mcap_path
+        self._proc: subprocess.Popen[bytes] | None = None
+        self._answer: dict[str, Any] | None = None
         if "phri_data.robot.kinematics" in sys.modules:  # imports paid: computing here is cheaper
             return
         try:
@@ -58,36 +70,50 @@ class SceneWorker:
                 stdin=subprocess.DEVNULL,
                 stdout=subprocess.PIPE,
                 stderr=subprocess.DEVNULL,
-                text=True,
             )
-        except OSError:  # no helper: the scene is computed here
+        except OSError:  # no helper: everything is computed here
             self._proc = None
 
     def scene(self, task_name: str) -> Scene | None:
         """The scene of ``task_name``: the helper's when it computed that task's, else
         `task_scene` here."""
-        answer = self._answer()
-        if answer is not None and answer.get("task") == task_name:
-            return scene_from_json(answer.get("scene"))
+        answer = self._take()
+        if answer.get("task") == task_name and "scene" in answer:
+            scene: Scene | None = answer["scene"]
+            return scene
         return task_scene(task_name)
 
-    def _answer(self) -> dict[str, Any] | None:
+    def streams(self, path: Path) -> ScannedStreams:
+        """`read_streams` of ``path``: the helper's when it read that file, else here."""
+        answer = self._take()
+        found = answer.get("streams")
+        if path == self._path and found is not None:
+            streams: ScannedStreams = found
+            return streams
+        return local_streams(path)
+
+    def _take(self) -> dict[str, Any]:
+        if self._answer is None:
+            self._answer = self._wait()
+        return self._answer
+
+    def _wait(self) -> dict[str, Any]:
         if self._proc is None:
-            return None
+            return {}
         proc, self._proc = self._proc, None
         try:
             out, _ = proc.communicate(timeout=WAIT_S)
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
-            return None
+            return {}
         if proc.returncode != 0:
-            return None
+            return {}
         try:
-            value = json.loads(out)
-        except json.JSONDecodeError:
-            return None
-        return value if isinstance(value, dict) else None
+            value = pickle.loads(out)
+        except Exception:  # a cut-off answer (killed helper): compute here
+            return {}
+        return value if isinstance(value, dict) else {}
 
     def close(self) -> None:
         """Stop the helper if it still runs (an error or a signal cut the view short)."""
@@ -96,7 +122,7 @@ class SceneWorker:
             self._proc.wait()
             self._proc = None
 
-    def __enter__(self) -> SceneWorker:
+    def __enter__(self) -> ViewHelper:
         return self
 
     def __exit__(
@@ -108,33 +134,31 @@ class SceneWorker:
         self.close()
 
 
-def scene_to_json(scene: Scene | None) -> dict[str, Any] | None:
-    """``scene`` as JSON-able fields (tuples as lists); None stays None."""
-    return None if scene is None else dataclasses.asdict(scene)
+def answer(mcap: Path) -> dict[str, Any]:
+    """What the helper computes for ``mcap``: ``{"streams": ScannedStreams | None, "task":
+    str, "scene": Scene | None}``. The streams are left out (None) for a file without its
+    footer (it is rebuilt and read by the caller) or one that does not decode (the caller
+    reports why); the task is the MCAP's session metadata's, read through the summary ("" when
+    it has none), and a task no registry knows has no scene."""
+    from mcap.reader import make_reader
 
+    from phri_data.store.mcapfile.scan import has_footer
 
-def scene_from_json(fields: Any) -> Scene | None:
-    """The `Scene` of `scene_to_json`'s fields (lists back to tuples); None for None."""
-    from phri_data.tasks.base import Scene
-
-    if fields is None:
-        return None
-    values: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()}
-    return Scene(**values)
+    out: dict[str, Any] = {"streams": None}
+    if has_footer(mcap):
+        with contextlib.suppress(PhriDataError):  # the caller decodes it again and says why
+            out["streams"] = local_streams(mcap)
+    with open(mcap, "rb") as f:
+        found = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
+    out["task"] = str(found.get("session", {}).get("task", ""))
+    out["scene"] = task_scene(out["task"]) if out["task"] else None
+    return out
 
 
 def main(argv: list[str]) -> int:
-    """``python -m phri_data.viz.helper SESSION.mcap``: print ``{"task": ..., "scene": ...}``
-    (the task from the MCAP's session metadata, read through the summary's metadata index, ""
-    when it has none; a file without a summary fails, and `SceneWorker` computes instead)."""
-    from mcap.reader import make_reader
-
+    """``python -m phri_data.viz.helper SESSION.mcap``: `answer`, pickled, on stdout."""
     (mcap,) = argv
-    with open(mcap, "rb") as f:
-        found = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
-    task_name = str(found.get("session", {}).get("task", ""))
-    scene = task_scene(task_name) if task_name else None
-    print(json.dumps({"task": task_name, "scene": scene_to_json(scene)}))
+    sys.stdout.buffer.write(pickle.dumps(answer(Path(mcap)), protocol=pickle.HIGHEST_PROTOCOL))
     return 0
 
 

@@ -39,11 +39,11 @@ import numpy as np
 import rerun as rr
 
 from phri_data.errors import ViewerError
-from phri_data.store.mcapfile.scan import has_footer, scan_mcap
+from phri_data.store.mcapfile.scan import has_footer
 from phri_data.viz import feedback_layers, layers
 from phri_data.viz.blueprint import default_blueprint
-from phri_data.viz.helper import task_scene
-from phri_data.viz.streams import VIEW_TOPICS, SessionStreams, decode_streams
+from phri_data.viz.helper import local_streams, task_scene
+from phri_data.viz.streams import ScannedStreams, SessionStreams
 from phri_data.viz.timeline import send_mcap
 
 if TYPE_CHECKING:
@@ -53,7 +53,9 @@ if TYPE_CHECKING:
     from phri_data.tasks.base import Scene
 
     SceneSource = Callable[[str], Scene | None]
-    """Task name -> its scene (None: no scene): `task_scene` or a `SceneWorker`'s."""
+    """Task name -> its scene (None: no scene): `task_scene` or a `ViewHelper`'s."""
+    StreamSource = Callable[[Path], ScannedStreams]
+    """MCAP path -> its decoded streams: `local_streams` or a `ViewHelper`'s."""
 
 APPLICATION_ID: Final = "phri-data"
 
@@ -110,9 +112,11 @@ def build_rrd(
     target: Target,
     evaluation_dir: Path | None = None,
     scenes: SceneSource = task_scene,
+    streams_of: StreamSource = local_streams,
 ) -> RrdResult:
     """Send the recording of ``mcap_path`` to ``target`` (an .rrd path or a `NativeViewer`;
-    see module docstring), the task scene from ``scenes`` (`phri_data.viz.helper`).
+    see module docstring), the task scene from ``scenes`` and the decoded streams from
+    ``streams_of`` (this process's, or a `phri_data.viz.helper.ViewHelper`'s).
 
     Raises ViewerError (or another PhriDataError) for a file that is not an MCAP, holds no
     readable message, or an evaluation without this session.
@@ -120,7 +124,7 @@ def build_rrd(
     rec = open_recording(mcap_path.stem, target)
     with tempfile.TemporaryDirectory(prefix="phri-view-") as tmp:
         try:
-            loaded = send_session(rec, mcap_path, Path(tmp), evaluation_dir)
+            loaded = send_session(rec, mcap_path, Path(tmp), evaluation_dir, 0, streams_of)
             _send_layers(rec, loaded.streams, loaded.series, loaded.recovery, scenes)
         finally:
             rec.flush(timeout_sec=120.0)
@@ -201,26 +205,28 @@ def send_session(
     scratch: Path,
     evaluation_dir: Path | None = None,
     offset_ns: int = 0,
+    streams_of: StreamSource = local_streams,
 ) -> LoadedSession:
-    """Recover ``mcap_path`` if damaged (into ``scratch``, a folder of the caller's), send
-    Rerun's import of it to ``rec`` and decode the viewer's streams, every time plus
-    ``offset_ns`` (int64 ns; 0 for a lone session). The layers are not sent yet."""
+    """Recover ``mcap_path`` if damaged (into ``scratch``, a folder of the caller's), decode
+    the viewer's streams (``streams_of``: `local_streams` or a `ViewHelper`'s) and send Rerun's
+    import of it to ``rec``, every time plus ``offset_ns`` (int64 ns; 0 for a lone session).
+    The layers are not sent yet."""
     source, report = mcap_path, None
     if not has_footer(mcap_path):
         source = scratch / "recovered.mcap"
         report = _recover(mcap_path, source)
-    scan = scan_mcap(source, VIEW_TOPICS)
-    if not scan.message_count():
+    scanned = streams_of(source)
+    streams = scanned.streams
+    if streams is None:
         reason = "; ".join(report.problems) if report else "no message"
         raise ViewerError(f"{mcap_path}: no readable message ({reason})")
     try:
         send_mcap(rec, source, offset_ns)
     except Exception as err:  # rerun raises plain exceptions for unreadable files
         raise ViewerError(f"{mcap_path}: Rerun cannot import the MCAP: {err}") from err
-    streams = decode_streams(scan)
     first, last = streams.t_range_ns
     recovery = None
-    if report is not None or scan.damaged_chunks:
+    if report is not None or scanned.damaged_chunks:
         if report is None:  # intact summary but a damaged chunk inside
             report = _recover(mcap_path, scratch / "checked.mcap")
         recovery = describe_recovery(report, (last - first) / 1e9)
@@ -276,7 +282,7 @@ def send_session_layers(
     scenes: SceneSource = task_scene,
 ) -> None:
     """Every layer of one session but the layout and the info panel, at the streams' times;
-    the task scene from ``scenes`` (task name -> scene, e.g. a `SceneWorker`'s)."""
+    the task scene from ``scenes`` (task name -> scene, e.g. a `ViewHelper`'s)."""
     features = streams.feature_names
     layers.send_force(rec, streams)
     layers.send_hand(rec, streams)

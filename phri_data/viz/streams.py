@@ -19,6 +19,7 @@ import dataclasses
 import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
@@ -31,7 +32,7 @@ from phri_data.robot.description import JOINT_NAMES
 from phri_data.schema import cdr, cdr_read
 from phri_data.schema.feedback import Feedback
 from phri_data.schema.topics import WORLD_FRAME
-from phri_data.store.mcapfile.scan import McapScan
+from phri_data.store.mcapfile.scan import McapScan, scan_mcap
 from phri_data.viz.feedback_streams import (
     FEEDBACK_VIEW_TOPICS,
     decode_feedback_topics,
@@ -148,6 +149,25 @@ class SessionStreams:
         if not times:
             return (0, 0)
         return (min(int(t[0]) for t in times), max(int(t[-1]) for t in times))
+
+
+@dataclass(frozen=True)
+class ScannedStreams:
+    """`read_streams` of one MCAP: its `SessionStreams` (None when no message of `VIEW_TOPICS`
+    was readable), the messages read and the damaged chunks the scan skipped."""
+
+    streams: SessionStreams | None
+    messages: int
+    damaged_chunks: int
+
+
+def read_streams(path: Path) -> ScannedStreams:
+    """Scan ``path`` for `VIEW_TOPICS` and decode them (`decode_streams`). Raises
+    DatasetError for a file that is not an MCAP, ViewerError for a message that does not
+    decode."""
+    scan = scan_mcap(path, VIEW_TOPICS)
+    n = scan.message_count()
+    return ScannedStreams(decode_streams(scan) if n else None, n, scan.damaged_chunks)
 
 
 def decode_streams(scan: McapScan) -> SessionStreams:

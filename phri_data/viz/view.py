@@ -138,19 +138,22 @@ def view(
     """Build the recording of the session at ``path``: to ``save``, else streamed to
     ``stream_to``, else to ``scratch/recording.rrd`` (a `private_folder`; one of the three
     is required)."""
-    from phri_data.viz.helper import SceneWorker
+    from phri_data.viz.helper import ViewHelper
 
     source = resolve_source(path, session_id)
     target = _target(evaluation, save, scratch, stream_to)
-    with SceneWorker(source.mcap_path) as worker:  # before importing rerun-sdk: in parallel
+    with ViewHelper(source.mcap_path) as helper:  # before importing rerun-sdk: in parallel
         from phri_data.viz.recording import build_rrd
 
+        def build(to: Target) -> RrdResult:
+            return build_rrd(source.mcap_path, to, evaluation, helper.scene, helper.streams)
+
         if not isinstance(target, Path):
-            return build_rrd(source.mcap_path, target, evaluation, worker.scene), source
+            return build(target), source
         from phri_data.store.atomic import atomic_path
 
         with atomic_path(target, make_parents=True) as tmp:
-            result = build_rrd(source.mcap_path, tmp, evaluation, worker.scene)
+            result = build(tmp)
     return dataclasses.replace(result, rrd_path=target), source
 
 

@@ -328,8 +328,9 @@ def test_view_imports_no_simulator_and_no_kinematics(dataset: Path, tmp_path: Pa
     console script does."""
     heavy = ("mujoco", "scipy", "pinocchio", "crocoddyl", "filterpy", "duckdb", "pandas")
     probe = (
-        "import contextlib, io, json, sys\n"
+        "import contextlib, io, json, sys, warnings\n"
         "from phri_data.cli.main import main\n"
+        "warnings.simplefilter('error')  # rerun-sdk warns when it drops a batch\n"
         "with contextlib.redirect_stdout(io.StringIO()):\n"
         "    code = main()\n"
         f"loaded = sorted(m for m in {heavy!r} if sys.modules.get(m) is not None)\n"
