@@ -6,9 +6,9 @@ every layer is drawn), then times, interleaved and best of ``--repeats``:
 * baseline: ``rerun mcap convert SESSION.mcap -o base.rrd`` (Rust, a separate process);
 * ``phri view SESSION.mcap --save out.rrd`` as the console command (a fresh Python process,
   so it includes starting Python and importing what the command uses: typer with pydantic,
-  rerun-sdk with numpy and pyarrow, pandas (which pyarrow imports to convert rerun-sdk's
-  string lists), mcap; the task scene's pinocchio and scipy are imported by a helper process
-  on the other core, `phri_data.viz.helper`);
+  rerun-sdk with numpy and pyarrow, mcap; pandas, which pyarrow would import to ask whether
+  an array is a pandas object, is kept out; the task scene (pinocchio) and the scan and decoding
+  of the streams run in a helper process on the other core, `phri_data.viz.helper`);
 * the same work in a warm process (`phri_data.viz.view.view`, what the command runs after its
   imports);
 * for reference, ``python -c "import rerun"`` alone: the floor of any command that builds a
