@@ -20,7 +20,6 @@ from phri_data.errors import EvaluationError
 from phri_data.evaluators.replay import ScoredRun
 from phri_data.learners import Learner
 from phri_data.recorders.config import SessionConfig
-from phri_data.recorders.protocol_spec import parse_protocol
 
 
 def closed_loop_learner(
@@ -28,7 +27,6 @@ def closed_loop_learner(
     learner: str,
     learner_params: tuple[tuple[str, str], ...] = (),
     previous: Learner | None = None,
-    protocol: str | None = None,
 ) -> tuple[ScoredRun, Learner]:
     """Re-simulate `config` with `learner` and score it; θ̂(t) on the interaction-sample grid.
 
@@ -39,8 +37,8 @@ def closed_loop_learner(
     filled from the learner's change points; None for a learner without a weight estimate.
     ``previous``: the learner object the campaign's previous episode left (an episode after the
     first, `config.episode` > 0), which this episode continues; the learner is returned for
-    the next episode. ``protocol``: the session protocol to re-simulate under
-    (`phri_data.recorders.protocol`; None: the recorded one).
+    the next episode. The session is re-simulated under its own protocol (``config.protocol``;
+    `dataclasses.replace` it for another).
     """
     from phri_data.recorders.session import run_session
     from phri_data.recorders.summary import session_summary
@@ -49,8 +47,6 @@ def closed_loop_learner(
     if not params and learner == config.learner:
         params = config.learner_params
     cfg = dataclasses.replace(config, learner=learner, learner_params=params)
-    if protocol is not None:
-        cfg = dataclasses.replace(cfg, protocol=parse_protocol(protocol).name)
     run = run_session(cfg, None, learner=previous)
     trace = run.trace
     if trace is None:

@@ -266,18 +266,15 @@ def test_a_keep_out_stop_raises_the_protected_weight(task: str, at_least: float)
     assert run.trace.theta[0][1] == 0.0 and run.trace.theta[-1][1] > at_least
 
 
-def test_closed_loop_evaluation_takes_a_protocol() -> None:
+def test_closed_loop_evaluation_runs_the_sessions_protocol() -> None:
     from phri_data.evaluators.closed_loop import closed_loop_learner
 
     config = _config("laptop", "corrections", 12.0)
-    free, _ = closed_loop_learner(config, "none", protocol="corrections")
-    stopped, _ = closed_loop_learner(config, "none", protocol="estop")
-    recorded, _ = closed_loop_learner(config, "none")
-    assert recorded.metrics == free.metrics
+    free, _ = closed_loop_learner(config, "none")
+    stopped, _ = closed_loop_learner(dataclasses.replace(config, protocol="estop"), "none")
+    assert closed_loop_learner(config, "none")[0].metrics == free.metrics
     # held in the zone: the executed path is shorter (less efficiency cost) than the free one
     assert stopped.metrics["efficiency_cost"] < 0.8 * free.metrics["efficiency_cost"]
-    with pytest.raises(ConfigError, match="--protocol 'sometimes'"):
-        closed_loop_learner(config, "none", protocol="sometimes")
 
 
 def test_protocols_of_one_learner_share_a_dataset(tmp_path: Path) -> None:
