@@ -3,7 +3,9 @@
 1. A file without its footer (a killed recorder) is first rebuilt with every readable message
    into a temporary indexed MCAP (`phri_data.store.mcapfile.recovery.recover_mcap`): Rerun's
    importer alone turns such a file into an empty recording that exits 0. The (rebuilt) file
-   is then scanned once for the viewer's topics (`phri_data.store.mcapfile.scan`).
+   is then scanned once for the viewer's topics and they are decoded
+   (`phri_data.viz.streams.read_streams`; for `phri view`, by its helper process meanwhile,
+   `phri_data.viz.helper`).
 2. Rerun's own MCAP reader (``rerun.chunk.McapReader``, the same code as ``rerun mcap
    convert``) brings the robot from ``/robot_description`` + ``/tf``, the EE pose and the
    joint plots, on the session-time duration timeline (`phri_data.viz.timeline.send_mcap`).
