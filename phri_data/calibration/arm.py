@@ -13,7 +13,7 @@ fixed) by least squares. It needs sessions whose plan in force is known at every
 CoRL 2017 condition-A sessions (no learning), whose plan is the logged original one all along.
 Velocities are forward differences of the ~10 Hz `tracked/` log; torques are the logged samples
 (zero where none was logged within `MATCH_S`). The shipped arm `JACO_ADMITTANCE_*`
-(`phri_data.robot.world`) is this fit.
+(`phri_data.robot.arms`) is this fit.
 
 `replay_arm` checks the fit in physics: it drives the MuJoCo twin along a session's plan with the
 logged torques applied at the joints and returns how far it ends up from the logged joint
@@ -35,8 +35,9 @@ from phri_data.errors import ConfigError
 from phri_data.importers.base import StudySession
 from phri_data.importers.session import STUDY_TORQUE_SIGN
 from phri_data.planning.study_planner import upsample
+from phri_data.robot.arms import ImpedanceGains
 from phri_data.robot.description import STUDY_JOINT_OFFSET_RAD
-from phri_data.robot.world import PHYSICS_DT_S, ArmWorld, ImpedanceGains
+from phri_data.robot.world import PHYSICS_DT_S, ArmWorld
 
 Array = NDArray[np.float64]
 

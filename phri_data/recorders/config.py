@@ -35,7 +35,7 @@ from phri_data.recorders.protocol_spec import (
     check_protocol_task,
     parse_protocol,
 )
-from phri_data.robot.world import ARMS, DEFAULT_ARM, STUDY_ARM
+from phri_data.robot.arms import ARMS, DEFAULT_ARM, STUDY_ARM
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ class SessionConfig:
     """Learner profile of the session's context (`phri_data.learners.profiles`); configs
     written before format 1.2.0 have none and were recorded under ``dense``."""
     arm: str = DEFAULT_ARM
-    """The simulated arm (`phri_data.robot.world.ARMS`); configs written before format 1.4.0
+    """The simulated arm (`phri_data.robot.arms.ARMS`); configs written before format 1.4.0
     have none and were recorded with the ``impedance`` arm."""
     block_s: float = BLOCK_S
     hand_rate_hz: float = 100.0

@@ -35,9 +35,10 @@ from phri_data.planning.trajectory import Trajectory
 from phri_data.recorders.config import SessionConfig, check_duration
 from phri_data.recorders.mcap_writer import SessionMcapWriter
 from phri_data.recorders.protocol_spec import ProtocolSpec, check_protocol_task, parse_protocol
+from phri_data.robot.arms import arm_gains
 from phri_data.robot.description import JOINT_NAMES, urdf_text
 from phri_data.robot.kinematics import ArmKinematics
-from phri_data.robot.world import PHYSICS_DT_S, ArmWorld, arm_gains
+from phri_data.robot.world import PHYSICS_DT_S, ArmWorld
 from phri_data.schema.records import FORMAT_VERSION, HandBlock, StepBlock
 from phri_data.tasks import TASKS, Task
 from phri_data.tasks.features import PoseCost

@@ -28,7 +28,7 @@ FORMAT_VERSION: Final = "2.1.0"
 ``profile`` (the learner profile; absent: ``dense``); 1.3.0: ``sessions.parquet`` has the
 ``participant``, ``study``, ``condition`` and ``attempt`` columns, and an interaction sample's
 torque is cleaned as the study robot cleaned it (`phri_data.learners.observations`); 1.4.0: a
-session config may hold ``arm`` (the simulated arm, `phri_data.robot.world.ARMS`; absent:
+session config may hold ``arm`` (the simulated arm, `phri_data.robot.arms.ARMS`; absent:
 ``impedance``); 1.5.0: campaigns (``campaign_id``, ``episode``) and ``/human/advice``; 2.0.0:
 ``dataset.json`` is a small head naming the file table ``tables/files.parquet`` (the session and
 file lists moved there; 1.x datasets are still read and `phri dataset repair` migrates them);

@@ -13,8 +13,8 @@ from phri_data.calibration.arm import fit_arm_response, planned_joint_path, repl
 from phri_data.errors import ConfigError
 from phri_data.importers.base import StudySession
 from phri_data.importers.iact_corl2017 import IactCorl2017
-from phri_data.robot import world
-from phri_data.robot.world import ImpedanceGains, arm_gains, jaco_admittance_gains
+from phri_data.robot import arms
+from phri_data.robot.arms import ImpedanceGains, arm_gains, jaco_admittance_gains
 
 FITTED_JOINTS = (1, 3, 4, 5, 6)
 """Joints (0-based) with enough interaction samples; joints 0 and 2 take joint 1's value."""
@@ -37,14 +37,14 @@ def condition_a(shared_datasets: Path) -> list[StudySession]:
 
 def test_shipped_arm_is_the_fit_to_the_logs(condition_a: list[StudySession]) -> None:
     fit = fit_arm_response(condition_a)
-    assert fit.position_gain_1_s == pytest.approx(world.JACO_POSITION_GAIN_1_S, abs=5e-4)
-    assert fit.velocity_feedforward == pytest.approx(world.JACO_VELOCITY_FEEDFORWARD, abs=5e-4)
+    assert fit.position_gain_1_s == pytest.approx(arms.JACO_POSITION_GAIN_1_S, abs=5e-4)
+    assert fit.velocity_feedforward == pytest.approx(arms.JACO_VELOCITY_FEEDFORWARD, abs=5e-4)
     for j in FITTED_JOINTS:
-        shipped = world.JACO_ADMITTANCE_RAD_S_PER_NM[j]
+        shipped = arms.JACO_ADMITTANCE_RAD_S_PER_NM[j]
         assert fit.admittance_rad_s_per_Nm[j] == pytest.approx(shipped, rel=5e-3)
     for j in (0, 2):
         assert fit.admittance_rad_s_per_Nm[j] is None
-        assert world.JACO_ADMITTANCE_RAD_S_PER_NM[j] == world.JACO_ADMITTANCE_RAD_S_PER_NM[1]
+        assert arms.JACO_ADMITTANCE_RAD_S_PER_NM[j] == arms.JACO_ADMITTANCE_RAD_S_PER_NM[1]
     # the linear model explains most of the free motion; a push moves the wrist joints
     # several times faster per N·m than the shoulder
     assert fit.free_r2 > 0.75
@@ -78,7 +78,7 @@ def test_arm_gains_by_name() -> None:
     jaco = arm_gains("jaco-admittance")
     np.testing.assert_allclose(
         np.asarray(jaco.kp_Nm_per_rad) / np.asarray(jaco.kd_Nms_per_rad),
-        world.JACO_POSITION_GAIN_1_S,
+        arms.JACO_POSITION_GAIN_1_S,
     )
     with pytest.raises(Exception, match="choose one of impedance, jaco-admittance"):
         arm_gains("stiff")

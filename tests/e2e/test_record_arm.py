@@ -14,8 +14,9 @@ from helpers import run_cli
 
 from phri_data.datasets.reader import parse_session_config
 from phri_data.recorders.config import RecordConfig, SessionConfig
-from phri_data.robot import world
-from phri_data.robot.world import ArmWorld, ImpedanceGains, jaco_admittance_gains
+from phri_data.robot import arms
+from phri_data.robot.arms import ImpedanceGains, jaco_admittance_gains
+from phri_data.robot.world import PHYSICS_DT_S, ArmWorld
 from phri_data.tasks import TASKS
 
 
@@ -75,7 +76,7 @@ def _pushed(gains: ImpedanceGains, joint: int, torque_Nm: float, seconds: float)
     q0 = np.asarray(TASKS.get("cup").start_q_rad)
     arm.reset(q0)
     arm.data.qfrc_applied[arm.qvel_adr[joint]] = torque_Nm
-    for _ in range(round(seconds / world.PHYSICS_DT_S)):
+    for _ in range(round(seconds / PHYSICS_DT_S)):
         mujoco.mj_step(arm.model, arm.data)
     return np.asarray(arm.data.qpos[arm.qpos_adr]) - q0
 
@@ -83,7 +84,7 @@ def _pushed(gains: ImpedanceGains, joint: int, torque_Nm: float, seconds: float)
 @pytest.mark.parametrize("joint", [1, 4])
 def test_a_push_moves_the_jaco_at_its_admittance(joint: int) -> None:
     torque = 1.0
-    a, k_e = world.JACO_ADMITTANCE_RAD_S_PER_NM[joint], world.JACO_POSITION_GAIN_1_S
+    a, k_e = arms.JACO_ADMITTANCE_RAD_S_PER_NM[joint], arms.JACO_POSITION_GAIN_1_S
     for seconds in (0.2, 2.0):
         moved = _pushed(jaco_admittance_gains(), joint, torque, seconds)[joint]
         # first order: x(t) = a τ (1 − e^(−k_e t)) / k_e, after a few ms of inertia

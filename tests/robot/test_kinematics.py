@@ -11,9 +11,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from phri_data.errors import RobotError
+from phri_data.robot.arms import ImpedanceGains
 from phri_data.robot.description import EE_LINK, JOINT_NAMES, study_to_urdf, urdf_to_study
 from phri_data.robot.kinematics import ArmKinematics
-from phri_data.robot.world import ArmWorld, ImpedanceGains
+from phri_data.robot.world import ArmWorld
 
 
 @pytest.fixture(scope="module")
