@@ -59,12 +59,14 @@ def resolve_source(path: Path, session_id: str | None) -> SessionSource:
     if path.is_dir():
         from phri_data.datasets.integrity.checks import mcap_rel
         from phri_data.datasets.reader import open_dataset
-        from phri_data.viz.campaign import campaign_ids, shown_ids
 
         ds = open_dataset(path)
         ids = [entry.session_id for entry in ds]
         if session_id is None:
             if len(ids) != 1:
+                # here only: it imports rerun-sdk, which the helper process should overlap
+                from phri_data.viz.campaign import campaign_ids, shown_ids
+
                 campaigns = campaign_ids(ds)
                 hint = f" or --campaign ID ({shown_ids(campaigns)})" if campaigns else ""
                 raise ViewerError(
