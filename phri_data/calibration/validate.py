@@ -13,7 +13,10 @@ Reported per task:
 * the ratio between the first two conditions (e.g. none/map), real and simulated (target for
   a held-out comparison: the simulated ratio within ±`RATIO_TOLERANCE` of the real one);
 * the simulated effect's significance: a paired t-test of ln((a + δ)/(b + δ)) over the
-  simulated participants (δ = the metric's resolution), and whether it goes the study's way.
+  simulated participants (δ = the metric's resolution), and whether it goes the study's way;
+* the realism of each condition's simulated sessions: the largest share of a session's contact
+  time at its force limit (check ≤ `FORCE_LIMIT_SHARE_MAX`) and the longest executed / planned
+  EE path (check ≤ `PATH_RATIO_MAX`), next to the longest path of the real sessions.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import numpy as np
 from scipy import stats
 
 from phri_data.calibration.behaviour import BEHAVIOUR_METRICS
+from phri_data.calibration.loss import FORCE_LIMIT_SHARE_MAX, PATH_RATIO_MAX
 from phri_data.calibration.sessions import RealSession, SimulationJob, simulate
 
 CHECKED_METRICS: Final = ("effort_l2_Nm", "interaction_time_s")
@@ -88,6 +92,25 @@ class ConditionRatio:
 
 
 @dataclass(frozen=True)
+class ConditionRealism:
+    """One task × condition: the largest share of a simulated session's contact time at its
+    force limit, and the longest executed / planned EE path, simulated and real (× the plan)."""
+
+    task: str
+    condition: str
+    sim_force_limit_share: float
+    sim_path_ratio: float
+    real_path_ratio: float
+
+    @property
+    def passed(self) -> bool:
+        return (
+            self.sim_force_limit_share <= FORCE_LIMIT_SHARE_MAX
+            and self.sim_path_ratio <= PATH_RATIO_MAX
+        )
+
+
+@dataclass(frozen=True)
 class Validation:
     """Every check of one human against one dataset."""
 
@@ -96,6 +119,7 @@ class Validation:
     profile: str
     participants: int
     seed: int
+    realism: tuple[ConditionRealism, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able summary (for the human-parameter file)."""
@@ -126,6 +150,16 @@ class Validation:
                     "held_out": r.held_out,
                 }
                 for r in self.ratios
+            ],
+            "realism": [
+                {
+                    "task": r.task,
+                    "condition": r.condition,
+                    "sim_force_limit_share": _round(r.sim_force_limit_share),
+                    "sim_path_ratio": _round(r.sim_path_ratio),
+                    "real_path_ratio": _round(r.real_path_ratio),
+                }
+                for r in self.realism
             ],
         }
 
@@ -168,9 +202,23 @@ def validate(
             sim[task, c] = [next(results) for _ in range(participants)]
     means: list[ConditionMeans] = []
     ratios: list[ConditionRatio] = []
+    realism: list[ConditionRealism] = []
     delta = {m.name: m.delta for m in BEHAVIOUR_METRICS}
     for task in tasks:
         present = [c for c in conditions if any(s.task == task and s.condition == c for s in real)]
+        for c in present:
+            rows = sim[task, c]
+            realism.append(
+                ConditionRealism(
+                    task,
+                    c,
+                    max(float(r["at_force_limit_fraction"]) for r in rows),
+                    max(float(r["path_ratio"]) for r in rows),
+                    max(
+                        s.metrics["path_ratio"] for s in real if s.task == task and s.condition == c
+                    ),
+                )
+            )
         for metric in CHECKED_METRICS:
             observed = {
                 c: [s.metrics[metric] for s in real if s.task == task and s.condition == c]
@@ -216,7 +264,7 @@ def validate(
                     held_out=not (a in fitted and b in fitted),
                 )
             )
-    return Validation(tuple(means), tuple(ratios), profile, participants, seed)
+    return Validation(tuple(means), tuple(ratios), profile, participants, seed, tuple(realism))
 
 
 def validation_lines(v: Validation) -> list[str]:
@@ -244,6 +292,18 @@ def validation_lines(v: Validation) -> list[str]:
             f"| {r.sim / r.real:.2f} | {'yes' if r.within else 'NO'} | {r.p_value:.2g} | "
             f"{'yes' if r.significant else 'NO'} |"
             for r in v.ratios
+        ]
+    if v.realism:
+        lines += [
+            "",
+            "| task | condition | longest path, sim / real (× plan) | largest share at the "
+            f"force limit, sim | within ≤ {PATH_RATIO_MAX} × and ≤ {FORCE_LIMIT_SHARE_MAX} |",
+            "|---|---|---|---|---|",
+        ]
+        lines += [
+            f"| {r.task} | {r.condition} | {r.sim_path_ratio:.2f} / {r.real_path_ratio:.2f} | "
+            f"{r.sim_force_limit_share:.2f} | {'yes' if r.passed else 'NO'} |"
+            for r in v.realism
         ]
     return lines
 

@@ -182,6 +182,12 @@ def _check_file(request: CalibrationRequest, path: Path, human: str, quiet: bool
             f"{r.task:<10} {r.metric:<18} {'/'.join(r.conditions)} study {r.real:.3g} "
             f"sim {r.sim:.3g} (p {r.p_value:.2g})"
         )
+    for c in validation.realism:
+        typer.echo(
+            f"{c.task:<10} realism {c.condition}: paths at most {c.sim_path_ratio:.2f}x the plan "
+            f"(real {c.real_path_ratio:.2f}x), {c.sim_force_limit_share:.0%} of contact at the "
+            f"force limit{'' if c.passed else ' (check failed)'}"
+        )
     typer.echo(f"wrote {report}")
 
 

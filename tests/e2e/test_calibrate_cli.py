@@ -283,3 +283,7 @@ def test_check_a_parameter_file_on_a_study(
     text = (out / "report.md").read_text()
     assert text.startswith("# Check of") and "| cup | effort_l2_Nm | A/B |" in text
     assert "cup" in r.out and "A/B" in r.out
+    # realism of every condition, the simulated longest path next to the real one
+    rows = [ln for ln in text.splitlines() if ln.startswith(("| cup | A | ", "| cup | B | "))]
+    assert len([ln for ln in rows if " / " in ln.split("|")[3]]) == 2, text
+    assert r.out.count("realism") == 2
