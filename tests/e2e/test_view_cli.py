@@ -330,7 +330,8 @@ def test_view_imports_no_simulator_and_no_kinematics(dataset: Path, tmp_path: Pa
     probe = (
         "import contextlib, io, json, sys, warnings\n"
         "from phri_data.cli.main import main\n"
-        "warnings.simplefilter('error')  # rerun-sdk warns when it drops a batch\n"
+        "from rerun.error_utils import RerunWarning\n"
+        "warnings.simplefilter('error', RerunWarning)  # rerun-sdk warns when it drops a batch\n"
         "with contextlib.redirect_stdout(io.StringIO()):\n"
         "    code = main()\n"
         f"loaded = sorted(m for m in {heavy!r} if sys.modules.get(m) is not None)\n"
