@@ -205,7 +205,8 @@ def validate(
     realism: list[ConditionRealism] = []
     delta = {m.name: m.delta for m in BEHAVIOUR_METRICS}
     for task in tasks:
-        present = [c for c in conditions if any(s.task == task and s.condition == c for s in real)]
+        sessions = {c: [s for s in real if s.task == task and s.condition == c] for c in conditions}
+        present = [c for c in conditions if sessions[c]]
         for c in present:
             rows = sim[task, c]
             realism.append(
@@ -214,16 +215,11 @@ def validate(
                     c,
                     max(float(r["at_force_limit_fraction"]) for r in rows),
                     max(float(r["path_ratio"]) for r in rows),
-                    max(
-                        s.metrics["path_ratio"] for s in real if s.task == task and s.condition == c
-                    ),
+                    max(s.metrics["path_ratio"] for s in sessions[c]),
                 )
             )
         for metric in CHECKED_METRICS:
-            observed = {
-                c: [s.metrics[metric] for s in real if s.task == task and s.condition == c]
-                for c in present
-            }
+            observed = {c: [s.metrics[metric] for s in sessions[c]] for c in present}
             for c in present:
                 values = observed[c]
                 means.append(
@@ -242,12 +238,7 @@ def validate(
             if len(present) < 2:
                 continue
             a, b = present[0], present[1]
-            real_a = np.mean(
-                [s.metrics[metric] for s in real if s.task == task and s.condition == a]
-            )
-            real_b = np.mean(
-                [s.metrics[metric] for s in real if s.task == task and s.condition == b]
-            )
+            real_a, real_b = np.mean(observed[a]), np.mean(observed[b])
             sim_a = np.array([r[metric] for r in sim[task, a]], dtype=np.float64)
             sim_b = np.array([r[metric] for r in sim[task, b]], dtype=np.float64)
             d = delta[metric]
