@@ -46,13 +46,6 @@ def task_scene(task_name: str) -> Scene | None:
     return task.scene(ArmKinematics())
 
 
-def local_streams(path: Path) -> ScannedStreams:
-    """`read_streams` of ``path`` in this process."""
-    from phri_data.viz.streams import read_streams
-
-    return read_streams(path)
-
-
 class ViewHelper:
     """``with ViewHelper(mcap) as helper: ... helper.streams(path) ... helper.scene(task)``:
     the helper process runs from construction to the first answer taken (or to leaving the
@@ -84,13 +77,15 @@ class ViewHelper:
         return task_scene(task_name)
 
     def streams(self, path: Path) -> ScannedStreams:
-        """`read_streams` of ``path``: the helper's when it read that file, else here."""
-        answer = self._take()
-        found = answer.get("streams")
-        if path == self._path and found is not None:
+        """`read_streams` of ``path``: the helper's when it read that file, else here (another
+        file, e.g. a damaged one's rebuilt copy, is read at once, without waiting)."""
+        from phri_data.viz.streams import read_streams
+
+        found = self._take().get("streams") if path == self._path else None
+        if found is not None:
             streams: ScannedStreams = found
             return streams
-        return local_streams(path)
+        return read_streams(path)
 
     def _take(self) -> dict[str, Any]:
         if self._answer is None:
@@ -143,11 +138,12 @@ def answer(mcap: Path) -> dict[str, Any]:
     from mcap.reader import make_reader
 
     from phri_data.store.mcapfile.scan import has_footer
+    from phri_data.viz.streams import read_streams
 
     out: dict[str, Any] = {"streams": None}
     if has_footer(mcap):
         with contextlib.suppress(PhriDataError):  # the caller decodes it again and says why
-            out["streams"] = local_streams(mcap)
+            out["streams"] = read_streams(mcap)
     with open(mcap, "rb") as f:
         found = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
     out["task"] = str(found.get("session", {}).get("task", ""))

@@ -44,8 +44,8 @@ from phri_data.errors import ViewerError
 from phri_data.store.mcapfile.scan import has_footer
 from phri_data.viz import feedback_layers, layers
 from phri_data.viz.blueprint import default_blueprint
-from phri_data.viz.helper import local_streams, task_scene
-from phri_data.viz.streams import ScannedStreams, SessionStreams
+from phri_data.viz.helper import task_scene
+from phri_data.viz.streams import ScannedStreams, SessionStreams, read_streams
 from phri_data.viz.timeline import send_mcap
 
 if TYPE_CHECKING:
@@ -57,7 +57,7 @@ if TYPE_CHECKING:
     SceneSource = Callable[[str], Scene | None]
     """Task name -> its scene (None: no scene): `task_scene` or a `ViewHelper`'s."""
     StreamSource = Callable[[Path], ScannedStreams]
-    """MCAP path -> its decoded streams: `local_streams` or a `ViewHelper`'s."""
+    """MCAP path -> its decoded streams: `read_streams` or a `ViewHelper`'s."""
 
 APPLICATION_ID: Final = "phri-data"
 
@@ -114,7 +114,7 @@ def build_rrd(
     target: Target,
     evaluation_dir: Path | None = None,
     scenes: SceneSource = task_scene,
-    streams_of: StreamSource = local_streams,
+    streams_of: StreamSource = read_streams,
 ) -> RrdResult:
     """Send the recording of ``mcap_path`` to ``target`` (an .rrd path or a `NativeViewer`;
     see module docstring), the task scene from ``scenes`` and the decoded streams from
@@ -207,10 +207,10 @@ def send_session(
     scratch: Path,
     evaluation_dir: Path | None = None,
     offset_ns: int = 0,
-    streams_of: StreamSource = local_streams,
+    streams_of: StreamSource = read_streams,
 ) -> LoadedSession:
     """Recover ``mcap_path`` if damaged (into ``scratch``, a folder of the caller's), decode
-    the viewer's streams (``streams_of``: `local_streams` or a `ViewHelper`'s) and send Rerun's
+    the viewer's streams (``streams_of``: `read_streams` or a `ViewHelper`'s) and send Rerun's
     import of it to ``rec``, every time plus ``offset_ns`` (int64 ns; 0 for a lone session).
     The layers are not sent yet."""
     source, report = mcap_path, None

@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 from mcap.exceptions import McapError
 
-from phri_data.viz.helper import ViewHelper, answer, local_streams, task_scene
-from phri_data.viz.streams import ScannedStreams
+from phri_data.viz.helper import ViewHelper, answer, task_scene
+from phri_data.viz.streams import ScannedStreams, read_streams
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +40,7 @@ def test_helper_answers_the_task_scene_and_the_streams(laptop_mcap: Path) -> Non
     )
     found = pickle.loads(res.stdout)
     assert found["task"] == "laptop" and found["scene"] == task_scene("laptop")
-    _same_streams(found["streams"], local_streams(laptop_mcap))
+    _same_streams(found["streams"], read_streams(laptop_mcap))
 
 
 def test_a_file_without_its_footer_is_left_to_this_process(
@@ -79,5 +79,5 @@ def test_a_failed_helper_falls_back_to_this_process(laptop_mcap: Path, tmp_path:
     with ViewHelper(bad) as helper:
         assert helper._proc is None  # kinematics imported in this process
         assert helper.scene("cup") == task_scene("cup")
-        _same_streams(helper.streams(laptop_mcap), local_streams(laptop_mcap))
+        _same_streams(helper.streams(laptop_mcap), read_streams(laptop_mcap))
     assert task_scene("no-such-task") is None
