@@ -154,7 +154,8 @@ def _axis_quat(axis: int, angle: float) -> F64:
 
 
 def _compose(p: F64, q: F64) -> F64:
-    """p ⊗ q with scipy's operation order (cross product form)."""
+    """p ⊗ q (4,) in scipy's operation order (cross-product form): `quat_mul` is the same
+    product rounded differently, which would move the last bits of the URDF's joint origins."""
     cross = np.cross(p[:3], q[:3])
     return np.array(
         [
